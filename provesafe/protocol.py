@@ -1,0 +1,261 @@
+"""The protocol as data: distances, the rule table, the leader prediction, the lane-change conditions.
+
+A ``Protocol`` is what every engine consumes. It never holds code that re-types a formula: the
+engines ask it for sympy expressions (``distance``, ``rule_distance``, ``leader_prediction``,
+``condition_rhs``) under an ``Interpretation`` and turn them into their own forms.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import sympy as sp
+
+from .distances import Distance
+from .errors import UnknownName, did_you_mean
+from .interpretations import AMBIGUITIES, Interpretation
+from .vocabulary import SYM
+
+K = sp.Symbol("k", integer=True, nonnegative=True)
+"""The horizon index k of MPC (5) (slot t+kh), in prediction expressions."""
+
+CLASSES = ("iv", "hv")
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One row of the rule table: which distance a vehicle keeps and with which braking.
+
+    distance: a distance name (``D0``, ``D1``, ``ds``); a: ``a_i`` or ``a_h``, the deceleration put
+    in the distance's ``a`` slot and the braking the vehicle plans with; source: the paper's passage.
+    """
+
+    distance: str
+    a: str
+    source: str
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """How MPC (5) predicts the leader over the horizon (slot k = 0..N-1).
+
+    speed: the leader speed v^Lead_{t+kh} the distance is evaluated with; advance: the speed with
+    which x^Lead advances over slot k, x^Lead_{t+(k+1)h} = x^Lead_{t+kh} + advance h. Both are
+    expressions in ``vL`` (the known v^Lead_{t-h}), ``a``, ``h`` and ``k``. ``None`` means the
+    interpretation ``lead.index`` decides; clip ``None`` means ``lead.clip`` decides.
+    """
+
+    speed: sp.Expr | None = None
+    advance: sp.Expr | None = None
+    clip: bool | None = None
+    accel: str | None = None  # 'rule' | 'hardest'; None: lead.accel decides
+    source: str = "MPC (5)"
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A lane-change condition: ``gap >= distance(args) + extra`` (or ``>`` when strict).
+
+    gap names which separation is meant (e.g. ``ahead_j``: x(c^j) - x(c^i)); args map the distance's
+    slots to expressions (``vF`` is the speed of the vehicle behind, ``vL`` of the one ahead).
+    """
+
+    id: str
+    who: str
+    gap: str
+    distance: str
+    args: Mapping[str, sp.Expr]
+    extra: sp.Expr
+    strict: bool
+    source: str
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A complete protocol: the paper's (``lmk``) or a variant of it."""
+
+    id: str
+    title: str
+    description: str
+    distances: Mapping[str, Distance]
+    rules: Mapping[str, Rule]
+    prediction: Prediction
+    conditions: Mapping[str, Condition]
+    extends: str | None = None
+    origin: str | None = field(default=None, compare=False)
+
+    # -- distances -----------------------------------------------------------------------------
+    def distance(self, name: str, interp: Interpretation | None = None) -> Distance:
+        """The distance *name* under *interp* (``d0.sign`` and ``ds.dmin`` applied)."""
+        interp = interp or Interpretation()
+        if name not in self.distances:
+            raise UnknownName(f"{name!r} is not a distance of protocol {self.id}", field="distance", value=name,
+                              hint=did_you_mean(name, list(self.distances)))
+        d = self.distances[name]
+        expr = d.expr
+        if name == "D0":
+            sign = interp.get("d0.sign")
+            if sign == "clip0":
+                expr = sp.Max(0, expr)
+            elif sign == "floor":
+                expr = sp.Max(expr, SYM["d_min"] - SYM["a"] * SYM["h"] ** 2 / 2)
+        if name == "ds" and interp.get("ds.dmin") == "with-dmin":
+            expr = expr + SYM["d_min"]
+        return replace(d, expr=expr)
+
+    def call(self, name: str, interp: Interpretation | None = None, /, **args: sp.Expr) -> sp.Expr:
+        """The distance *name* under *interp* with its slots filled by *args*."""
+        return self.distance(name, interp).call(**args)
+
+    # -- rule table ----------------------------------------------------------------------------
+    def rule(self, key: str) -> Rule:
+        """The rule-table row *key* (e.g. ``single.iv.follower-hv``)."""
+        if key not in self.rules:
+            raise UnknownName(f"{key!r} is not a rule of protocol {self.id}", field="rules", value=key,
+                              hint=did_you_mean(key, list(self.rules)))
+        return self.rules[key]
+
+    def rule_key(self, scope: str, own: str, leader: str | None, follower: str | None,
+                 interp: Interpretation | None = None, *, yielding: bool = False,
+                 platoon_with_hv_behind: bool = False) -> str:
+        """Which row of the rule table applies to a vehicle.
+
+        scope: ``single`` (Section II) or ``multi`` (Section III.A); own / leader / follower: ``iv``,
+        ``hv`` or None (no such vehicle); yielding: C^Yield(t) is not empty (multi-lane (ii));
+        platoon_with_hv_behind: the vehicle is a non-tail member of a platoon followed by an HV.
+        """
+        interp = interp or Interpretation()
+        if own == "hv":
+            return "single.hv" if scope == "single" else "multi.hv"
+        if scope == "single":
+            if follower == "hv":
+                return "single.iv.follower-hv"
+            if platoon_with_hv_behind and interp.get("platoon.hv-behind") == "all-a_h":
+                return "single.platoon.hv-behind"
+            return "single.iv.follower-iv"
+        if follower == "hv" and interp.get("multi.iv-hv-behind") == "d1":
+            return "single.iv.follower-hv"
+        if yielding:
+            return "multi.iv.yield"
+        return "multi.iv.leader-hv" if leader == "hv" else "multi.iv.leader-iv"
+
+    def rule_distance(self, key: str, interp: Interpretation | None = None, *, v: sp.Expr | None = None,
+                      vL: sp.Expr | None = None) -> sp.Expr:
+        """The distance [m] the rule *key* asks for, with ``a`` set to the rule's braking symbol.
+
+        v, vL: own and leader speed (default: the symbols ``v``, ``vL``). The multi-lane HV row
+        follows ``multi.hv-distance``.
+        """
+        interp = interp or Interpretation()
+        rule = self.rule(key)
+        name = rule.distance
+        if key == "multi.hv" and interp.get("multi.hv-distance") == "ds" and "ds" in self.distances:
+            name = "ds"
+        d = self.distance(name, interp)
+        args: dict[str, sp.Expr] = {}
+        for slot in d.args:
+            if slot == "v":
+                args["v"] = SYM["v"] if v is None else v
+            elif slot == "vL":
+                args["vL"] = SYM["vL"] if vL is None else vL
+            elif slot == "a":
+                args["a"] = SYM[rule.a]
+            else:
+                args[slot] = SYM[slot]
+        return d.call(**args)
+
+    # -- leader prediction ---------------------------------------------------------------------
+    def prediction_accel(self, rule_a: str, interp: Interpretation | None = None) -> str:
+        """The deceleration symbol name the leader is predicted with (``a_i`` or ``a_h``)."""
+        interp = interp or Interpretation()
+        mode = self.prediction.accel or interp.get("lead.accel")
+        return "a_i" if mode == "hardest" else rule_a
+
+    def leader_prediction(self, interp: Interpretation | None = None) -> tuple[sp.Expr, sp.Expr]:
+        """(speed_k, advance_k): the predicted leader speed in the distance and the speed the leader
+        position advances with over slot k, as expressions in vL, a, h and k (MPC (5))."""
+        interp = interp or Interpretation()
+        vL, a, h = SYM["vL"], SYM["a"], SYM["h"]
+        if self.prediction.speed is not None and self.prediction.advance is not None:
+            speed, advance = self.prediction.speed, self.prediction.advance
+        else:
+            index = interp.get("lead.index")
+            speed = vL + (K + 1) * a * h
+            if index == "recursive":
+                advance = speed
+            elif index == "hold":
+                speed = advance = vL + a * h
+            else:  # shifted
+                advance = vL + (K + 2) * a * h
+        clip = self.prediction.clip if self.prediction.clip is not None else interp.get("lead.clip") == "clip"
+        if clip:
+            speed, advance = sp.Max(0, speed), sp.Max(0, advance)
+        return speed, advance
+
+    def prediction_dependencies(self) -> tuple[str, ...]:
+        """The ambiguities the leader prediction of this protocol depends on."""
+        deps = []
+        if self.prediction.speed is None:
+            deps.append("lead.index")
+        if self.prediction.clip is None:
+            deps.append("lead.clip")
+        if self.prediction.accel is None:
+            deps.append("lead.accel")
+        return tuple(deps)
+
+    # -- lane change ---------------------------------------------------------------------------
+    def condition(self, cid: str) -> Condition:
+        if cid not in self.conditions:
+            raise UnknownName(f"{cid!r} is not a lane-change condition of protocol {self.id}", field="conditions",
+                              value=cid, hint=did_you_mean(cid, list(self.conditions)))
+        return self.conditions[cid]
+
+    def condition_rhs(self, cid: str, interp: Interpretation | None = None) -> sp.Expr:
+        """The right-hand side [m] of condition *cid*; ``a`` is the lane-change a_min (``lane.a``)."""
+        interp = interp or Interpretation()
+        c = self.condition(cid)
+        d = self.distance(c.distance, interp)
+        a_lane = SYM["a_i"] if interp.get("lane.a") == "iv" else SYM["a_h"]
+        args = {slot: c.args.get(slot, SYM[slot]).xreplace({SYM["a"]: a_lane}) for slot in d.args}
+        return d.call(**args) + c.extra.xreplace({SYM["a"]: a_lane})
+
+    # -- identity ------------------------------------------------------------------------------
+    def canonical(self) -> dict[str, object]:
+        """A canonical, JSON-ready description of the whole definition (for hashing and reports)."""
+        return {
+            "id": self.id,
+            "distances": {n: {"args": list(d.args), "expr": sp.srepr(d.expr)} for n, d in sorted(self.distances.items())},
+            "rules": {k: [r.distance, r.a] for k, r in sorted(self.rules.items())},
+            "prediction": [None if self.prediction.speed is None else sp.srepr(self.prediction.speed),
+                           None if self.prediction.advance is None else sp.srepr(self.prediction.advance),
+                           self.prediction.clip, self.prediction.accel],
+            "conditions": {k: [c.who, c.gap, c.distance, {s: sp.srepr(e) for s, e in sorted(c.args.items())},
+                               sp.srepr(c.extra), c.strict] for k, c in sorted(self.conditions.items())},
+        }
+
+    def hash(self) -> str:
+        """A short stable hash of the definition (sha256 of the canonical form)."""
+        text = json.dumps(self.canonical(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def summary(self) -> dict[str, object]:
+        """Readable description (expressions as text), for `provesafe list` and reports."""
+        return {
+            "id": self.id, "title": self.title, "extends": self.extends, "hash": self.hash(),
+            "distances": {n: {"args": list(d.args), "expr": str(d.expr), "source": d.source}
+                          for n, d in self.distances.items()},
+            "rules": {k: {"distance": r.distance, "a": r.a, "source": r.source} for k, r in self.rules.items()},
+            "prediction": {"speed": str(self.prediction.speed) if self.prediction.speed is not None else
+                           "by interpretation lead.index",
+                           "clip": self.prediction.clip if self.prediction.clip is not None else
+                           "by interpretation lead.clip"},
+            "conditions": {k: {"who": c.who, "gap": c.gap, "rhs": str(self.condition_rhs(k)),
+                               "strict": c.strict, "source": c.source} for k, c in self.conditions.items()},
+        }
+
+
+def ambiguity_ids() -> list[str]:
+    return list(AMBIGUITIES)
