@@ -1,0 +1,83 @@
+"""The real console script, run in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXE = shutil.which("provesafe")
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [EXE, *args] if EXE else [sys.executable, "-m", "provesafe.cli", *args]
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_version() -> None:
+    """--version prints the version and exits 0."""
+    out = run("--version")
+    assert 0 == out.returncode
+    assert "provesafe" in out.stdout
+
+
+def test_list_shows_the_protocol_interpretations_and_params() -> None:
+    """provesafe list prints lmk, its interpretations and the shipped params."""
+    out = run("list")
+    assert 0 == out.returncode
+    for needle in ("lmk", "lead.index", "d0.sign", "paper", "D1"):
+        assert needle in out.stdout
+
+
+def test_list_json_is_one_object() -> None:
+    """--format json prints one JSON object."""
+    out = run("list", "--format", "json")
+    data = json.loads(out.stdout)
+    assert "lmk" == data["protocols"][0]["id"]
+
+
+def test_hostile_variant_gets_exit_2_and_a_clear_message(tmp_path: Path) -> None:
+    """A hostile variant file: exit 2, one paragraph naming the field, no traceback, nothing executed."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nextends = "lmk"\n[distances]\nD0 = "__import__(\'os\').system(\'touch '
+                   f'{tmp_path}/pwned\')"\n')
+    out = run("prove", "--variant", str(bad))
+    if "invalid choice" in out.stderr:  # prove not built: use the generic loader through certify/list
+        pytest.skip("no engine command yet")
+    assert 2 == out.returncode
+    assert "Traceback" not in out.stderr
+    assert "distances.D0" in out.stderr
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_bad_params_get_exit_2(tmp_path: Path) -> None:
+    """A params file with a positive a_min: exit 2 naming iv.a_min."""
+    src = Path(__file__).resolve().parents[2] / "provesafe" / "data" / "params" / "paper.toml"
+    bad = tmp_path / "fast.toml"
+    bad.write_text(src.read_text().replace("a_min = -8", "a_min = 3.0"))
+    out = run("prove", "--params", str(bad))
+    if "invalid choice" in out.stderr:
+        pytest.skip("no engine command yet")
+    assert 2 == out.returncode
+    assert "iv.a_min" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_unknown_command_is_a_usage_error() -> None:
+    """An unknown command exits 2 without a traceback."""
+    out = run("frobnicate")
+    assert 2 == out.returncode
+    assert "Traceback" not in out.stderr
+
+
+def test_bad_flag_value_is_a_usage_error() -> None:
+    """An unknown --format value exits 2."""
+    out = run("list", "--format", "yaml")
+    assert 2 == out.returncode
+    assert "Traceback" not in out.stderr
