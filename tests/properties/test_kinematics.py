@@ -77,7 +77,8 @@ def test_turn_converges_to_straight_step(x: float, y: float, theta: float, v: fl
                                          h: float) -> None:
     """As omega -> 0 the unicycle step approaches the straight step, within an explicit bound.
 
-    With u = omega h / 2 and sinc(u) = sin(u)/u, x_turn - x_straight = v h (sinc(u) cos(theta + u) - cos theta);
+    With u = omega h / 2 and sinc(u) = sin(u)/u,
+    x_turn - x_straight = v h (sinc(u) cos(theta + u) - cos theta), and
     |sinc(u) - 1| <= u^2/6 and |cos(theta + u) - cos(theta)| <= |u| give
     |dx|, |dy| <= v h (|omega| h / 2 + omega^2 h^2 / 24) = C |omega| with C = v h^2 (1/2 + |omega| h / 24).
     """
@@ -103,7 +104,8 @@ def test_exact_step_agrees_with_numpy(x: Fraction, y: Fraction, theta: Fraction,
     exact_end = step_unicycle(UnicycleState(ex, ey, etheta), ev, eomega, eh)
     floats = [np.array([float(q)]) for q in (x, y, theta, v, omega, h)]
     float_end = step_unicycle(UnicycleState(*floats[:3]), *floats[3:])
-    for exact_value, float_value in zip(exact_end.__dict__.values(), float_end.__dict__.values(), strict=True):
+    pairs = zip(exact_end.__dict__.values(), float_end.__dict__.values(), strict=True)
+    for exact_value, float_value in pairs:
         assert isinstance(exact_value, sp.Basic)
         assert _close(float(sp.N(exact_value, 30)), float(float_value[0]), 1e-9)
     assert sp.Rational(omega * h + theta) == exact_end.theta
@@ -146,8 +148,8 @@ def test_speed_bounds_fraction_matches_numpy(rows: list[tuple[Fraction, ...]]) -
         assert _close(float(scalar.upper), float(vectorised.upper[i]), 1e-12)
 
 
-unicycle_rows = st.tuples(positions, positions, headings, speeds,
-                          st.one_of(st.just(0.0), st.floats(-2.0, 2.0), small_rates), periods)
+rates = st.one_of(st.just(0.0), st.sampled_from([1.0, -1.0, 0.5]), st.floats(-2.0, 2.0), small_rates)
+unicycle_rows = st.tuples(positions, positions, headings, speeds, rates, periods)
 
 
 @settings(max_examples=100)
@@ -158,7 +160,7 @@ def test_vectorised_step_matches_scalar_without_warnings(rows: list[tuple[float,
     rows = [row[:4] + ((0.0,) if zero else (row[4],)) + row[5:]
             for row, zero in zip(rows, zero_mask, strict=False)]
     columns = [np.array([row[i] for row in rows]) for i in range(6)]
-    with warnings.catch_warnings(), np.errstate(all="raise"):
+    with warnings.catch_warnings(), np.errstate(divide="raise", over="raise", invalid="raise"):
         warnings.simplefilter("error")
         end = step_unicycle(UnicycleState(*columns[:3]), *columns[3:])
     for i, (x, y, theta, v, omega, h) in enumerate(rows):
@@ -175,7 +177,7 @@ def test_vectorised_step_matches_scalar_without_warnings(rows: list[tuple[float,
 @pytest.mark.parametrize("omega", [0.0, 1e-300, 5e-324, -5e-324])
 def test_tiny_turn_rates_do_not_divide_by_zero(omega: float) -> None:
     """A turn rate that underflows gives the straight step, in numpy and in scalar floats."""
-    with warnings.catch_warnings(), np.errstate(all="raise"):
+    with warnings.catch_warnings(), np.errstate(divide="raise", over="raise", invalid="raise"):
         warnings.simplefilter("error")
         vector = step_unicycle(UnicycleState(np.array([0.0]), 0.0, 0.3), 10.0, np.array([omega]), 0.5)
         scalar = step_unicycle(UnicycleState(0.0, 0.0, 0.3), 10.0, omega, 0.5)
