@@ -24,8 +24,9 @@ def collect() -> dict[str, Any]:
     protocols = [get_protocol(pid).summary() for pid in BUILTIN]
     variants = []
     for name in shipped_variants():
-        p = get_protocol(name)
-        variants.append({"name": name, "extends": p.extends, "description": p.description, "hash": p.hash()})
+        proto = get_protocol(name)
+        variants.append({"name": name, "extends": proto.extends, "description": proto.description,
+                         "hash": proto.hash()})
     params = []
     for name in shipped_params():
         p = load_params(name)

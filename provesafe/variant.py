@@ -9,17 +9,17 @@ from __future__ import annotations
 import re
 import tomllib
 from collections.abc import Mapping
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
+from .dims import dimension, require_dimension
 from .distances import checked_distance
 from .errors import InvalidVariant, ProvesafeError, did_you_mean
 from .expr import parse_expression
-from .protocol import CLASSES, K, Condition, Prediction, Protocol, Rule
-from .vocabulary import SYM, SYMBOLS
+from .protocol import Condition, K, Prediction, Protocol, Rule
+from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
 TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions")
 HINT = "See docs/formats.md#variant."
@@ -96,8 +96,8 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
             if (not isinstance(args_list, list) or not args_list
                     or any(x not in ("v", "vL", "vF", "a") for x in args_list) or len(set(args_list)) != len(args_list)):
                 raise _fail("must be a list of distinct slots among v, vL, vF, a", src, f"{field}.args", args_list)
-            args = tuple(args_list)
             expr = _expr(t.get("expr"), field=f"{field}.expr", src=src)
+            args = tuple(args_list)
         distances[dname] = checked_distance(dname, args, expr, f"variant {name}", origin=src)
 
     rules = dict(base.rules)
@@ -127,11 +127,7 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         for key in ("speed", "advance"):
             if key in t:
                 e = _expr(t[key], field=f"prediction.{key}", src=src, allowed=_PRED_SYMBOLS)
-                from .dims import dimension
-                from .vocabulary import SPEED
-
                 dims = {n: SYMBOLS[n][0] for n in ("vL", "a", "h", "a_i", "a_h")}
-                from .vocabulary import DIMENSIONLESS
                 dims["k"] = DIMENSIONLESS
                 try:
                     got = dimension(e, field=f"prediction.{key}", source=src, dims=dims)
@@ -163,29 +159,25 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         if dist not in distances:
             raise _fail("is not a distance of the variant", src, f"{field}.distance", dist,
                         hint=did_you_mean(str(dist), list(distances)))
-        args = dict(old.args) if dist == old.distance else {}
+        cargs: dict[str, sp.Expr] = dict(old.args) if dist == old.distance else {}
         for slot, text in _table(t.get("args", {}), field=f"{field}.args", src=src).items():
             if slot not in distances[dist].args:
                 raise _fail(f"is not a slot of {dist} ({', '.join(distances[dist].args)})", src, f"{field}.args.{slot}")
-            args[slot] = _expr(text, field=f"{field}.args.{slot}", src=src)
+            cargs[slot] = _expr(text, field=f"{field}.args.{slot}", src=src)
         extra = _expr(t["extra"], field=f"{field}.extra", src=src) if "extra" in t else old.extra
         strict = t.get("strict", old.strict)
         if not isinstance(strict, bool):
             raise _fail("must be true or false", src, f"{field}.strict", strict)
-        cond = Condition(cid, old.who, old.gap, dist, args, extra, strict, f"variant {name}")
+        cond = Condition(cid, old.who, old.gap, dist, cargs, extra, strict, f"variant {name}")
         conditions[cid] = cond
     proto = Protocol(id=name, title=f"variant {name} of {base_name}", description=desc, distances=distances,
                      rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src)
     for cid in conditions:  # every condition's right-hand side must be a length
-        from .dims import require_dimension
-        from .vocabulary import LENGTH
-
         try:
             require_dimension(proto.condition_rhs(cid), LENGTH, field=f"conditions.{cid}", source=src)
         except ProvesafeError as exc:
             raise InvalidVariant(exc.message, source=src, field=f"conditions.{cid}") from None
-    assert all(c in CLASSES for c in ("iv", "hv"))
-    return replace(proto)
+    return proto
 
 
 def load_variant(path: str | Path, *, seen: tuple[str, ...] = ()) -> Protocol:

@@ -9,6 +9,7 @@ solver; ``refuted``: a concrete counterexample replayed in exact rational arithm
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import json
 import os
@@ -20,7 +21,7 @@ from typing import Any
 from .errors import EXIT_OK, EXIT_REFUTED, EXIT_UNDECIDED
 
 
-class Verdict(str, enum.Enum):
+class Verdict(enum.StrEnum):
     PROVED = "proved"
     CERTIFIED = "certified"
     REFUTED = "refuted"
@@ -86,17 +87,15 @@ def write_atomic(path: str | Path, text: str | bytes) -> None:
     """Write a file so that readers see the old content or the whole new one, never a part."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(text, bytes) else "w"
+    data = text if isinstance(text, bytes) else text.encode("utf-8")
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, mode, **({} if isinstance(text, bytes) else {"encoding": "utf-8"})) as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
 
 

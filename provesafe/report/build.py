@@ -1,0 +1,140 @@
+"""``provesafe report``: run the engines and the scenarios, write one report folder atomically.
+
+Stages (each with a progress line): prove, certify, hunt, scenarios, render. The folder is built in
+a temporary sibling and renamed into place, so an interrupted run leaves the previous report (or
+nothing), never a half-written one.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..interpretations import Interpretation
+from ..params import Params
+from ..protocol import Protocol
+from ..verdict import write_atomic, write_json_atomic
+from . import stages
+from .render import Section, context, render_html, render_markdown
+from .verdicts import Row, summary_sentences, verdicts_document
+
+STAGES = ("prove", "certify", "hunt", "scenarios")
+
+
+@dataclass
+class Settings:
+    """The budgets of a report run (all deterministic for a seed)."""
+
+    seed: int = 0
+    hunt_examples: int = 60
+    certify_cells: int = 24
+    certify_depth: int = 4
+    short_scenarios: bool = True
+    stages: tuple[str, ...] = STAGES
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
+                "certify_depth": self.certify_depth, "short_scenarios": self.short_scenarios,
+                "stages": list(self.stages)}
+
+
+@dataclass
+class ReportResult:
+    out_dir: Path
+    rows: list[Row]
+    summary: list[str]
+    counts: dict[str, int]
+    seconds: dict[str, float] = field(default_factory=dict)
+    document: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def refuted(self) -> bool:
+        return any(r.verdict == "refuted" for r in self.rows)
+
+
+def versions() -> dict[str, str]:
+    out = {}
+    for name in ("provesafe", "sympy", "cvxpy", "clarabel", "numpy", "hypothesis", "python-flint", "z3-solver"):
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            if name == "provesafe":
+                from .. import __version__
+
+                out[name] = __version__
+    out["python"] = sys.version.split()[0]
+    return out
+
+
+def default_out_dir(protocol: Protocol, params: Params) -> Path:
+    return Path("reports") / f"{protocol.id}-{params.name}"
+
+
+def _stage_line(name: str, seconds: float, note: str) -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write(f"  [{name:9s}] {seconds:6.1f} s  {note}\n")
+
+
+def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | None = None,
+                 interpretation: Interpretation | None = None, settings: Settings | None = None,
+                 progress: Callable[[str], None] | None = None) -> ReportResult:
+    """Run every stage and write the report folder (default ``reports/<protocol>-<params>/``)."""
+    settings = settings or Settings()
+    out = Path(out_dir) if out_dir else default_out_dir(protocol, params)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        (tmp / "figures").mkdir()
+        rows: list[Row] = []
+        sections: list[Section] = []
+        repairs: list[str] = []
+        seconds: dict[str, float] = {}
+        for name in settings.stages:
+            if progress:
+                progress(name)
+            t0 = time.perf_counter()
+            outcome = stages.run_stage(name, protocol, params, interpretation, settings, tmp)
+            seconds[name] = time.perf_counter() - t0
+            rows += outcome.rows
+            sections += outcome.sections
+            repairs += outcome.repairs
+            _stage_line(name, seconds[name], outcome.note)
+        summary = summary_sentences(rows)
+        counts: dict[str, int] = {}
+        for r in rows:
+            counts[r.verdict] = counts.get(r.verdict, 0) + 1
+        counts = dict(sorted(counts.items()))
+        proto_info = {"id": protocol.id, "hash": protocol.hash(), "title": protocol.title,
+                      "extends": protocol.extends}
+        vers = versions()
+        doc = verdicts_document(protocol=proto_info, params=params.to_dict(), rows=rows,
+                                settings=settings.to_dict(), versions=vers)
+        write_json_atomic(tmp / "verdicts.json", doc)
+        ctx = context(root=tmp, protocol=proto_info, params=params.to_dict(), rows=rows, summary=summary,
+                      counts=counts, sections=sections, versions=vers, settings=settings.to_dict(), repairs=repairs)
+        write_atomic(tmp / "report.md", render_markdown(ctx))
+        write_atomic(tmp / "index.html", render_html(ctx))
+        write_json_atomic(tmp / "timings.json", {k: round(v, 3) for k, v in seconds.items()})
+        _swap_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return ReportResult(out, rows, summary, counts, seconds, doc)
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    """Replace *out* by *tmp* with renames (the old report stays until the new one is complete)."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{time.time_ns()}")
+        out.rename(old)
+    tmp.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
