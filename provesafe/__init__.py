@@ -7,12 +7,12 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .errors import ProvesafeError  # noqa: E402
-from .interpretations import AMBIGUITIES, Interpretation  # noqa: E402
-from .params import Params, VehicleClass, load_grid, load_params  # noqa: E402
-from .protocol import Protocol  # noqa: E402
-from .protocols import get_protocol  # noqa: E402
-from .verdict import EngineResult, ObligationResult, Verdict  # noqa: E402
+from .errors import ProvesafeError
+from .interpretations import AMBIGUITIES, Interpretation
+from .params import Params, VehicleClass, load_grid, load_params
+from .protocol import Protocol
+from .protocols import get_protocol
+from .verdict import EngineResult, ObligationResult, Verdict
 
 __all__ = [
     "AMBIGUITIES",
@@ -22,8 +22,8 @@ __all__ = [
     "Params",
     "Protocol",
     "ProvesafeError",
-    "Verdict",
     "VehicleClass",
+    "Verdict",
     "__version__",
     "get_protocol",
     "load_grid",

@@ -49,10 +49,7 @@ def load_common(args: argparse.Namespace) -> Common:
     from .protocols import get_protocol
 
     protocol = get_protocol(args.variant) if getattr(args, "variant", None) else get_protocol("lmk")
-    if getattr(args, "grid", None):
-        params = load_grid(args.grid)
-    else:
-        params = [load_params(args.params or "paper")]
+    params = load_grid(args.grid) if getattr(args, "grid", None) else [load_params(args.params or "paper")]
     interp = Interpretation.parse(args.interpretation) if getattr(args, "interpretation", None) else None
     return Common(protocol, params, interp, getattr(args, "format", "text"))
 
