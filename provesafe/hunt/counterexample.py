@@ -1,0 +1,395 @@
+"""Counterexample files: schema, load (validated), save (after an exact re-check), exact replay.
+
+A counterexample is a scenario (Scenario of ``provesafe.sim.api``) plus the params, the protocol
+(id and definition hash), the interpretation and the monitored property it violates. It is stored as
+``counterexamples/<protocol>/<property>/<short-hash>.json`` with a PNG of the trace beside it. The
+short hash is taken over the canonical scenario, params, protocol hash, interpretation and property,
+so re-finding the same counterexample rewrites the same file instead of adding a duplicate.
+
+Nothing is written that has not been replayed with ``exact=True`` (Fraction arithmetic) and shown to
+violate its property: a float-only violation is not a counterexample.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..errors import InvalidCounterexample
+from ..interpretations import Interpretation
+from ..params import Params
+from ..protocol import Protocol
+from ..sim.api import PROPERTIES, Scenario, Trace, Violation
+from ..verdict import write_atomic, write_json_atomic
+from .codec import (
+    Source,
+    exact_text,
+    params_from_json,
+    parse_exact,
+    scenario_from_json,
+    scenario_to_json,
+)
+
+SCHEMA = "provesafe-counterexample/1"
+MAX_FILE_BYTES = 5_000_000
+
+
+@dataclass(frozen=True)
+class Found:
+    """How a counterexample was found: engine, seed, phase and how much searching it took."""
+
+    engine: str = "hunt"
+    seed: int | None = None
+    phase: str = "generate"
+    examples: int | None = None
+    scenario_kind: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"engine": self.engine, "seed": self.seed, "phase": self.phase, "examples": self.examples,
+                "scenario_kind": self.scenario_kind}
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    """A scenario that violates ``property`` under (protocol, params, interpretation).
+
+    step / vehicle / margin: the first violation of the property in the exact replay (margin [m] as
+    an exact Fraction where the simulator gives one).
+    """
+
+    protocol_id: str
+    protocol_hash: str
+    interpretation: Interpretation
+    params: Params
+    property: str
+    scenario: Scenario
+    step: int
+    vehicle: int
+    margin: Fraction | None
+    margin_float: float
+    detail: str = ""
+    found: Found = field(default_factory=Found)
+    protocol_file: str | None = None
+    provesafe_version: str = __version__
+
+    def key(self) -> dict[str, Any]:
+        """The canonical identity: what the short hash is taken over."""
+        return {"scenario": scenario_to_json(self.scenario), "params": _params_key(self.params),
+                "protocol_hash": self.protocol_hash, "interpretation": self.interpretation.name,
+                "property": self.property}
+
+    def short_hash(self) -> str:
+        """12 hex digits of sha256 over ``key()`` (canonical JSON)."""
+        text = json.dumps(self.key(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+    def relative_path(self) -> Path:
+        """``<protocol>/<property>/<short-hash>.json``."""
+        return Path(self.protocol_id) / self.property / f"{self.short_hash()}.json"
+
+    def to_dict(self, replay: ReplayResult | None = None) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "schema": SCHEMA,
+            "provesafe": self.provesafe_version,
+            "hash": self.short_hash(),
+            "protocol": {"id": self.protocol_id, "hash": self.protocol_hash},
+            "interpretation": {"name": self.interpretation.name, "choices": self.interpretation.to_dict()},
+            "params": self.params.to_dict(),
+            "property": self.property,
+            "violation": {"step": self.step, "vehicle": self.vehicle,
+                          "margin": None if self.margin is None else exact_text(self.margin),
+                          "margin_float": _finite(self.margin_float), "detail": self.detail},
+            "scenario": scenario_to_json(self.scenario),
+            "found": self.found.to_dict(),
+        }
+        if self.protocol_file is not None:
+            d["protocol"]["file"] = self.protocol_file
+        if replay is not None:
+            d["replay"] = replay.to_dict()
+        return d
+
+
+def _params_key(p: Params) -> dict[str, Any]:
+    d = p.to_dict()
+    d.pop("name", None)  # the values identify a parameter set, not its name
+    return d
+
+
+def _finite(x: float) -> float | str:
+    return x if math.isfinite(x) else str(x)
+
+
+# -- replay --------------------------------------------------------------------------------------
+@dataclass
+class ReplayResult:
+    """The exact (Fraction) replay of a counterexample.
+
+    reproduces: the property is violated in the exact replay; identical: at the recorded step,
+    vehicle and margin; protocol_matches: the protocol definition has the recorded hash.
+    """
+
+    property: str
+    reproduces: bool
+    identical: bool
+    step: int | None
+    vehicle: int | None
+    margin: Fraction | None
+    margin_float: float | None
+    protocol_matches: bool
+    message: str
+    violations: list[dict[str, Any]] = field(default_factory=list)
+    trace: Trace | None = field(default=None, repr=False)
+    source: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"exact": True, "reproduces": self.reproduces, "identical": self.identical, "step": self.step,
+                "vehicle": self.vehicle, "margin": None if self.margin is None else exact_text(self.margin),
+                "margin_float": self.margin_float, "protocol_matches": self.protocol_matches,
+                "message": self.message, "violations": self.violations}
+
+
+def exact_margin(value: Any) -> Fraction | None:
+    """A simulator margin as a Fraction when it is exact (Fraction, int, sympy rational), else None."""
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return Fraction(value)
+    try:
+        import sympy as sp
+
+        if isinstance(value, sp.Rational):
+            return Fraction(int(value.p), int(value.q))
+    except ImportError:  # pragma: no cover
+        pass
+    return None
+
+
+def first_violation(trace: Trace, prop: str) -> Violation | None:
+    """The earliest violation of *prop* in *trace* (lowest step, then vehicle index)."""
+    hits = [v for v in trace.violations if v.property == prop]
+    return min(hits, key=lambda v: (v.step, v.vehicle)) if hits else None
+
+
+def violation_dict(v: Violation) -> dict[str, Any]:
+    m = exact_margin(v.margin)
+    return {"property": v.property, "step": int(v.step), "vehicle": int(v.vehicle),
+            "margin": None if m is None else exact_text(m), "margin_float": float(v.margin), "detail": v.detail}
+
+
+def run_exact(protocol: Protocol, params: Params, interp: Interpretation, scenario: Scenario) -> Trace:
+    """The scenario simulated in exact rational arithmetic (``provesafe.sim.run(..., exact=True)``)."""
+    from .. import sim
+
+    return sim.run(scenario, protocol, params, interp, exact=True)
+
+
+def check_exact(protocol: Protocol, params: Params, interp: Interpretation, scenario: Scenario, prop: str,
+                *, recorded: Counterexample | None = None, protocol_matches: bool = True,
+                source: str | None = None) -> ReplayResult:
+    """Replay *scenario* exactly and report whether *prop* is violated (and how it compares with
+    *recorded*)."""
+    trace = run_exact(protocol, params, interp, scenario)
+    hit = first_violation(trace, prop)
+    others = [violation_dict(v) for v in sorted(trace.violations, key=lambda v: (v.step, v.vehicle))[:50]]
+    if hit is None:
+        return ReplayResult(prop, False, False, None, None, None, None, protocol_matches,
+                            f"the exact replay shows no '{prop}' violation", others, trace, source)
+    margin = exact_margin(hit.margin)
+    if margin is None:
+        msg = (f"the exact replay shows a '{prop}' violation at step {hit.step}, but its margin is not an exact "
+               "rational; it is not counted as reproduced")
+        return ReplayResult(prop, False, False, int(hit.step), int(hit.vehicle), None, float(hit.margin),
+                            protocol_matches, msg, others, trace, source)
+    identical = (recorded is None or (recorded.step == hit.step and recorded.vehicle == hit.vehicle
+                                      and recorded.margin == margin))
+    msg = _hit_message(prop, int(hit.step), int(hit.vehicle), margin)
+    if recorded is not None and not identical:
+        msg += (f"; recorded: step {recorded.step}, vehicle {recorded.vehicle}, margin "
+                f"{'?' if recorded.margin is None else exact_text(recorded.margin)} m")
+    if not protocol_matches:
+        msg += "; the protocol definition has changed since the file was written (hash differs)"
+    return ReplayResult(prop, True, identical, int(hit.step), int(hit.vehicle), margin, float(margin),
+                        protocol_matches, msg, others, trace, source)
+
+
+def _hit_message(prop: str, step: int, vehicle: int, margin: Fraction | None) -> str:
+    shown = "?" if margin is None else f"{exact_text(margin)} m ({float(margin):.6g} m)"
+    return f"'{prop}' violated at step {step} by vehicle {vehicle}, margin {shown}, exact replay"
+
+
+def resolve_protocol(cx: Counterexample) -> tuple[Protocol, bool]:
+    """The counterexample's protocol (by id, or its recorded variant file) and whether its hash matches."""
+    from ..protocols import get_protocol
+
+    protocol = get_protocol(cx.protocol_file or cx.protocol_id) if cx.protocol_file else get_protocol(cx.protocol_id)
+    return protocol, protocol.hash() == cx.protocol_hash
+
+
+def replay(cx: Counterexample, *, protocol: Protocol | None = None, source: str | None = None) -> ReplayResult:
+    """Re-run a counterexample in exact arithmetic and say whether it still reproduces."""
+    if protocol is None:
+        protocol, matches = resolve_protocol(cx)
+    else:
+        matches = protocol.hash() == cx.protocol_hash
+    return check_exact(protocol, cx.params, cx.interpretation, cx.scenario, cx.property, recorded=cx,
+                       protocol_matches=matches, source=source)
+
+
+# -- load ----------------------------------------------------------------------------------------
+def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counterexample:
+    """Validate a parsed counterexample file (raises InvalidCounterexample naming the field)."""
+    src = Source(source)
+    if not isinstance(data, dict):
+        raise src.fail("(top level)", "must be a JSON object")
+    required = ("schema", "protocol", "interpretation", "params", "property", "violation", "scenario")
+    for key in required:
+        if key not in data:
+            raise src.fail(key, "is required but missing")
+    known = (*required, "provesafe", "hash", "found", "replay")
+    for key in data:
+        if key not in known:
+            raise src.fail(key, "is not a known key")
+    if data["schema"] != SCHEMA:
+        raise src.fail("schema", f"must be {SCHEMA!r}", data["schema"],
+                       hint="The file was written by another provesafe version or is not a counterexample.")
+    proto = data["protocol"]
+    if not isinstance(proto, dict) or not isinstance(proto.get("id"), str) or not isinstance(proto.get("hash"), str):
+        raise src.fail("protocol", "must be an object with text 'id' and 'hash'")
+    pfile = proto.get("file")
+    if pfile is not None and not isinstance(pfile, str):
+        raise src.fail("protocol.file", "must be text", pfile)
+    interp_t = data["interpretation"]
+    if not isinstance(interp_t, dict) or not isinstance(interp_t.get("choices", {}), dict):
+        raise src.fail("interpretation", "must be an object with 'choices' (ambiguity -> reading)")
+    try:
+        interp = Interpretation(dict(interp_t.get("choices", {})))
+    except Exception as exc:  # UnknownName from Interpretation
+        field = str(getattr(exc, "field", None) or "choices").removeprefix("interpretation.")
+        raise src.fail(f"interpretation.{field}", getattr(exc, "message", str(exc)), getattr(exc, "value", None),
+                       hint=getattr(exc, "hint", None)) from None
+    params = params_from_json(data["params"], "params", src)
+    prop = data["property"]
+    if prop not in PROPERTIES:
+        raise src.fail("property", f"must be one of {', '.join(PROPERTIES)}", prop)
+    viol = data["violation"]
+    if not isinstance(viol, dict):
+        raise src.fail("violation", "must be an object with step, vehicle, margin")
+    for key in ("step", "vehicle"):
+        if isinstance(viol.get(key), bool) or not isinstance(viol.get(key), int) or viol[key] < 0:
+            raise src.fail(f"violation.{key}", "must be a whole number >= 0", viol.get(key))
+    margin = None if viol.get("margin") is None else parse_exact(viol["margin"], "violation.margin", src)
+    mfloat = viol.get("margin_float", float(margin) if margin is not None else float("nan"))
+    if isinstance(mfloat, bool) or not isinstance(mfloat, (int, float, str)):
+        raise src.fail("violation.margin_float", "must be a number", mfloat)
+    try:
+        mfloat = float(mfloat)
+    except ValueError:
+        raise src.fail("violation.margin_float", "must be a number", mfloat) from None
+    detail = viol.get("detail", "")
+    if not isinstance(detail, str):
+        raise src.fail("violation.detail", "must be text", detail)
+    scenario = scenario_from_json(data["scenario"], "scenario", src)
+    if viol["vehicle"] >= len(scenario.vehicles):
+        raise src.fail("violation.vehicle", f"there are only {len(scenario.vehicles)} vehicles", viol["vehicle"])
+    found_t = data.get("found", {})
+    if not isinstance(found_t, dict):
+        raise src.fail("found", "must be an object")
+    found = Found(str(found_t.get("engine", "hunt")), found_t.get("seed") if isinstance(found_t.get("seed"), int)
+                  else None, str(found_t.get("phase", "generate")),
+                  found_t.get("examples") if isinstance(found_t.get("examples"), int) else None,
+                  found_t.get("scenario_kind") if isinstance(found_t.get("scenario_kind"), str) else None)
+    version = data.get("provesafe", __version__)
+    cx = Counterexample(proto["id"], proto["hash"], interp, params, prop, scenario, viol["step"], viol["vehicle"],
+                        margin, mfloat, detail, found, pfile, str(version))
+    if "hash" in data and data["hash"] != cx.short_hash():
+        raise src.fail("hash", f"does not match the content (expected {cx.short_hash()}); the file was edited",
+                       data["hash"], hint="Remove the 'hash' key to accept an edited file, or restore it.")
+    return cx
+
+
+def load_counterexample(path: str | Path) -> Counterexample:
+    """Read and validate a counterexample JSON file."""
+    src = str(path)
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+    except FileNotFoundError:
+        raise InvalidCounterexample("the file does not exist", source=src) from None
+    except OSError as exc:
+        raise InvalidCounterexample(f"the file cannot be read ({exc.__class__.__name__})", source=src) from None
+    if size > MAX_FILE_BYTES:
+        raise InvalidCounterexample(f"the file is larger than {MAX_FILE_BYTES // 1_000_000} MB", source=src)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidCounterexample(f"the file cannot be read ({exc.__class__.__name__})", source=src) from None
+    except json.JSONDecodeError as exc:
+        raise InvalidCounterexample(f"is not valid JSON: {exc.msg} at line {exc.lineno}", source=src) from None
+    return counterexample_from_dict(data, source=src)
+
+
+def iter_files(root: str | Path) -> list[Path]:
+    """Every counterexample file under *root* (``*/*/*.json``), sorted."""
+    root = Path(root)
+    if root.is_file():
+        return [root]
+    return sorted(p for p in root.rglob("*.json") if p.is_file())
+
+
+# -- save ----------------------------------------------------------------------------------------
+@dataclass
+class WriteResult:
+    """What writing a counterexample did: ``created`` is False when the same file already existed."""
+
+    path: Path
+    created: bool
+    png: Path | None
+    replay: ReplayResult
+
+
+def with_replay(cx: Counterexample, rr: ReplayResult) -> Counterexample:
+    """The counterexample with its violation fields taken from an exact replay."""
+    assert rr.reproduces and rr.step is not None and rr.vehicle is not None
+    return replace(cx, step=rr.step, vehicle=rr.vehicle, margin=rr.margin,
+                   margin_float=float(rr.margin) if rr.margin is not None else float("nan"))
+
+
+def write_counterexample(cx: Counterexample, out_dir: str | Path, *, protocol: Protocol | None = None,
+                         checked: ReplayResult | None = None, plot: bool = True) -> WriteResult:
+    """Write ``out_dir/<protocol>/<property>/<hash>.json`` (+ ``.png``), after an exact re-check.
+
+    checked: an exact replay already made of this very scenario (it is re-done otherwise). Raises
+    ValueError when the exact replay does not reproduce the violation: such a file is never written.
+    """
+    if checked is None or checked.property != cx.property:
+        checked = replay(cx, protocol=protocol)
+    if not checked.reproduces:
+        raise ValueError(f"not written: {checked.message}")
+    cx = with_replay(cx, checked)
+    checked.identical = True
+    checked.message = _hit_message(cx.property, cx.step, cx.vehicle, cx.margin)
+    path = Path(out_dir) / cx.relative_path()
+    created = not path.exists()
+    write_json_atomic(path, cx.to_dict(checked))
+    png = None
+    if plot and checked.trace is not None:
+        png = path.with_suffix(".png")
+        try:
+            write_plot(checked.trace, png, title=f"{cx.protocol_id}: {cx.property} at step {cx.step}")
+        except Exception:  # a figure is a convenience; the JSON is the record
+            png = None
+    return WriteResult(path, created, png, checked)
+
+
+def write_plot(trace: Trace, path: str | Path, *, title: str = "") -> None:
+    """A PNG of the trace: the simulator's plot if it has one, else positions, speeds and gaps."""
+    from .plot import plot_trace
+
+    data = plot_trace(trace, title=title)
+    write_atomic(path, data)

@@ -1,0 +1,384 @@
+"""The hunter: Hypothesis-driven adversarial search for violations of the monitored properties.
+
+``hunt`` runs, per property, the phases of ``phases.PHASES``: the stored counterexamples of the
+protocol are replayed first (exactly); then Hypothesis generates scenarios from ``ScenarioSpace``,
+``hypothesis.target()`` climbs towards the smallest margin of the property, a failing scenario is
+shrunk, the shrunk scenario is replayed in exact rational arithmetic, and only a confirmed
+violation is written as a counterexample file.
+
+Determinism: Hypothesis runs with ``database=None`` (the durable record is the JSON file) and a
+fixed seed, so the same seed and ``max_examples`` give the same result. A wall-clock ``budget_s``
+stops the search early and makes the result depend on the machine's speed (reported as
+``deterministic = False``). The hunter never says "safe": when it finds nothing it says how much it
+searched.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import ProvesafeError, UnknownName, did_you_mean
+from ..interpretations import Interpretation
+from ..params import Params
+from ..protocol import Protocol
+from ..sim.api import PROPERTIES, Trace
+from .counterexample import Counterexample, Found, ReplayResult, check_exact, first_violation, write_counterexample
+from .phases import ReplayPhase, replay_stored
+from .score import guides, property_scores, violated
+from .strategies import KINDS, Case, HypothesisChooser, ScenarioSpace
+
+DEFAULT_PROPERTIES = ("collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule")
+"""The properties the single-lane scenario kinds can break (``lane-change`` needs multi-lane kinds)."""
+DEFAULT_MAX_EXAMPLES = 200
+DEFAULT_SHRINK_LIMIT = 300
+EXACT_CANDIDATES = 6
+
+
+def simulate(case: Case, protocol: Protocol, interp: Interpretation, *, exact: bool = False) -> Trace:
+    """Run one case through the reference simulator (``provesafe.sim.run``)."""
+    from .. import sim
+
+    return sim.run(case.scenario, protocol, case.params, interp, exact=exact)
+
+
+@dataclass
+class PropertyHunt:
+    """The hunt for one property.
+
+    status: ``new`` (a confirmed counterexample not stored before), ``known`` (a stored one
+    reproduces, or the same one was re-found), ``none`` (nothing found within the budget),
+    ``float-only`` (float runs violated it but no exact replay confirmed it).
+    examples: scenarios Hypothesis generated (test calls, shrinking included); simulations, slots:
+    simulator runs and slots simulated; first_hit: the simulation count at the first (float)
+    violation; best_margin: the smallest score reached [m].
+    """
+
+    property: str
+    status: str = "none"
+    examples: int = 0
+    simulations: int = 0
+    slots: int = 0
+    errors: int = 0
+    first_error: str | None = None
+    first_hit: int | None = None
+    first_hit_seconds: float | None = None
+    started: float = field(default_factory=time.perf_counter, repr=False)
+    best_margin: float = math.inf
+    best_kind: str | None = None
+    counterexample: Counterexample | None = None
+    replay: ReplayResult | None = None
+    file: str | None = None
+    phases: list[str] = field(default_factory=list)
+    stopped: str | None = None
+    seconds: float = 0.0
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        cx = self.counterexample
+        return {"property": self.property, "status": self.status, "examples": self.examples,
+                "simulations": self.simulations, "slots": self.slots, "errors": self.errors,
+                "first_error": self.first_error, "first_hit": self.first_hit,
+                "first_hit_seconds": None if self.first_hit_seconds is None else round(self.first_hit_seconds, 3),
+                "best_margin": self.best_margin if math.isfinite(self.best_margin) else None,
+                "best_kind": self.best_kind, "file": self.file, "phases": self.phases, "stopped": self.stopped,
+                "seconds": round(self.seconds, 3), "message": self.message,
+                "counterexample": None if cx is None else cx.to_dict(self.replay)}
+
+
+@dataclass
+class HuntResult:
+    """Everything a hunt did, per property, and the files it wrote."""
+
+    protocol: str
+    protocol_hash: str
+    params: list[str]
+    interpretation: str
+    seed: int
+    max_examples: int
+    budget_s: float | None
+    deterministic: bool
+    scenario_kinds: tuple[str, ...]
+    properties: dict[str, PropertyHunt]
+    stored: ReplayPhase
+    files_written: list[str]
+    seconds: float
+    phases_run: list[str]
+
+    @property
+    def examples(self) -> int:
+        return sum(p.examples for p in self.properties.values())
+
+    @property
+    def simulations(self) -> int:
+        return sum(p.simulations for p in self.properties.values())
+
+    @property
+    def slots(self) -> int:
+        return sum(p.slots for p in self.properties.values())
+
+    @property
+    def new_violations(self) -> list[PropertyHunt]:
+        return [p for p in self.properties.values() if p.status == "new"]
+
+    @property
+    def known_violations(self) -> list[PropertyHunt]:
+        return [p for p in self.properties.values() if p.status == "known"]
+
+    def best_margins(self) -> dict[str, float | None]:
+        return {k: (p.best_margin if math.isfinite(p.best_margin) else None) for k, p in self.properties.items()}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"engine": "hunt", "protocol": self.protocol, "protocol_hash": self.protocol_hash,
+                "params": self.params, "interpretation": self.interpretation, "seed": self.seed,
+                "max_examples": self.max_examples, "budget_s": self.budget_s, "deterministic": self.deterministic,
+                "scenario_kinds": list(self.scenario_kinds), "examples": self.examples,
+                "simulations": self.simulations, "slots": self.slots, "seconds": round(self.seconds, 3),
+                "phases_run": self.phases_run, "files_written": self.files_written,
+                "stored": [s.to_dict() for s in self.stored.stored],
+                "new": [p.property for p in self.new_violations], "known": [p.property for p in self.known_violations],
+                "properties": {k: p.to_dict() for k, p in self.properties.items()}}
+
+    def text(self) -> str:
+        """A readable report; 'nothing found' always says how much was searched, never 'safe'."""
+        lines = [f"hunt {self.protocol} (hash {self.protocol_hash}), params {', '.join(self.params)}, "
+                 f"interpretation {self.interpretation}, seed {self.seed}, max {self.max_examples} examples per "
+                 f"property" + (f", budget {self.budget_s:g} s (wall clock: not deterministic)"
+                                if self.budget_s is not None else " (deterministic)")]
+        if self.stored.stored:
+            rep = sum(1 for s in self.stored.stored if s.result is not None and s.result.reproduces)
+            bad = sum(1 for s in self.stored.stored if s.error)
+            lines.append(f"replayed {len(self.stored.stored)} stored counterexample(s): {rep} reproduce"
+                         + (f", {bad} malformed" if bad else ""))
+        for p in self.properties.values():
+            searched = (f"{p.examples} examples, {p.simulations} simulations, {p.slots:,} slots, kinds "
+                        f"{', '.join(self.scenario_kinds)}")
+            if p.status == "new":
+                lines.append(f"  {p.property}: NEW violation, exactly replayed: {p.message} -> {p.file}")
+            elif p.status == "known":
+                lines.append(f"  {p.property}: known violation reproduces: {p.message}")
+            elif p.status == "float-only":
+                lines.append(f"  {p.property}: float runs violated it but the exact replay did not confirm it "
+                             f"(not written); {searched}")
+            else:
+                best = f"{p.best_margin:.6g} m" if math.isfinite(p.best_margin) else "n/a"
+                lines.append(f"  {p.property}: no violation found in {searched}; smallest margin reached {best}. "
+                             "This is a bounded search, not evidence of safety.")
+            if p.errors:
+                lines.append(f"    {p.errors} scenario(s) could not be simulated; first: {p.first_error}")
+            if p.stopped:
+                lines.append(f"    stopped early: {p.stopped}")
+        lines.append(f"{self.simulations} simulations ({self.slots:,} slots) in {self.seconds:.1f} s; files written: "
+                     f"{len(self.files_written)}")
+        return "\n".join(lines)
+
+
+class _Violated(Exception):
+    """Raised inside the Hypothesis test when the property is violated (Hypothesis shrinks it)."""
+
+
+@dataclass
+class _State:
+    outcome: PropertyHunt
+    deadline: float | None
+    shrink_limit: int
+    failures: list[Case] = field(default_factory=list)
+    failing_keys: set[str] = field(default_factory=set)
+    since_failure: int = 0
+    stopping: str | None = None
+
+
+def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, state: _State,
+           data: Any) -> None:
+    from hypothesis import target
+
+    out = state.outcome
+    case = space.draw(HypothesisChooser(data))
+    if state.stopping is None and state.deadline is not None and time.perf_counter() > state.deadline:
+        state.stopping = "wall-clock budget reached"
+    if state.stopping is None and state.failures:
+        state.since_failure += 1
+        if state.since_failure > state.shrink_limit:
+            state.stopping = f"shrink limit of {state.shrink_limit} simulations reached"
+    if state.stopping is not None:
+        # keep Hypothesis' view consistent: the same draws, no simulation; known failures still fail
+        out.stopped = state.stopping
+        if repr(case.scenario) in state.failing_keys:
+            raise _Violated(prop)
+        return
+    out.examples += 1
+    try:
+        trace = simulate(case, protocol, interp)
+    except ProvesafeError as exc:
+        out.errors += 1
+        out.first_error = out.first_error or exc.paragraph()
+        return
+    except (ValueError, ArithmeticError, RuntimeError) as exc:
+        out.errors += 1
+        out.first_error = out.first_error or f"{exc.__class__.__name__}: {exc}"
+        return
+    out.simulations += 1
+    out.slots += case.scenario.steps
+    score = property_scores(trace, case.params, interp).get(prop, math.inf)
+    if score < out.best_margin:
+        out.best_margin, out.best_kind = score, case.kind
+    guide = guides(trace, case.params, interp).get(prop)
+    if guide is not None and math.isfinite(guide):
+        target(guide, label=prop)
+    if violated(trace, prop):
+        if out.first_hit is None:
+            out.first_hit = out.simulations
+            out.first_hit_seconds = time.perf_counter() - out.started
+        state.failures.append(case)
+        state.failing_keys.add(repr(case.scenario))
+        del state.failures[:-EXACT_CANDIDATES]
+        raise _Violated(prop)
+
+
+def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, *,
+                    max_examples: int, seed: int, deadline: float | None = None,
+                    shrink_limit: int = DEFAULT_SHRINK_LIMIT, shrink: bool = True) -> tuple[PropertyHunt, list[Case]]:
+    """One Hypothesis run (generate, target, shrink) for *prop*; returns the outcome and the last
+    failing cases (most shrunk last)."""
+    from hypothesis import HealthCheck, Phase, Verbosity, given, settings
+    from hypothesis import seed as hseed
+    from hypothesis import strategies as st
+    from hypothesis.errors import HypothesisException
+
+    out = PropertyHunt(prop)
+    state = _State(out, deadline, shrink_limit)
+    phases = [Phase.generate, Phase.target] + ([Phase.shrink] if shrink else [])
+
+    def test(data: Any) -> None:
+        _probe(space, prop, protocol, interp, state, data)
+
+    run = settings(database=None, max_examples=max_examples, phases=phases, deadline=None, derandomize=False,
+                   report_multiple_bugs=False, print_blob=False, verbosity=Verbosity.quiet,
+                   suppress_health_check=list(HealthCheck))(hseed(seed)(given(st.data())(test)))
+    out.phases = ["generate", "target"]
+    try:
+        run()
+    except _Violated:
+        if shrink:
+            out.phases.append("shrink")
+    except HypothesisException as exc:  # e.g. Flaky after an early stop: keep what was found
+        out.stopped = (out.stopped or "") + f" (Hypothesis: {exc.__class__.__name__})"
+        if state.failures and shrink:
+            out.phases.append("shrink")
+    return out, list(state.failures)
+
+
+def _check_properties(properties: Sequence[str] | None) -> tuple[str, ...]:
+    props = tuple(properties) if properties else DEFAULT_PROPERTIES
+    for p in props:
+        if p not in PROPERTIES:
+            raise UnknownName(f"{p!r} is not a monitored property", field="property", value=p,
+                              hint=did_you_mean(p, list(PROPERTIES)))
+    return props
+
+
+def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: Interpretation | None = None, *,
+         properties: Sequence[str] | None = None, max_examples: int = DEFAULT_MAX_EXAMPLES,
+         budget_s: float | None = None, seed: int = 0, out_dir: str | Path | None = "counterexamples",
+         scenario_kinds: Sequence[str] | None = None, max_steps: int | None = None,
+         shrink_limit: int = DEFAULT_SHRINK_LIMIT, replay_known: bool = True, rehunt_known: bool = False,
+         write: bool = True, plot: bool = True) -> HuntResult:
+    """Hunt for violations of *properties* of *protocol* under *params* and *interpretation*.
+
+    max_examples: generated scenarios per property (the deterministic budget); budget_s: a
+    wall-clock cap [s] shared by the properties (then not deterministic); seed: Hypothesis seed;
+    out_dir: where counterexamples are read (replay phase) and written (None: neither);
+    scenario_kinds: subset of ``strategies.KINDS``; shrink_limit: simulations allowed after the first
+    failure; rehunt_known: also search properties whose stored counterexample reproduces.
+    """
+    t0 = time.perf_counter()
+    interp = interpretation or Interpretation()
+    plist = [params] if isinstance(params, Params) else list(params)
+    if not plist:
+        raise UnknownName("no parameter set given", field="params")
+    props = _check_properties(properties)
+    kinds = tuple(scenario_kinds) if scenario_kinds else KINDS
+    space = ScenarioSpace(protocol, tuple(plist), interp, kinds)
+    if max_steps:
+        space.max_steps = max_steps
+    phases_run: list[str] = []
+    stored = ReplayPhase()
+    if out_dir is not None and replay_known:
+        stored = replay_stored(protocol, plist, interp, out_dir, props)
+        phases_run.append("replay")
+    deadline = None if budget_s is None else t0 + budget_s
+    results: dict[str, PropertyHunt] = {}
+    written: list[str] = []
+    for n, prop in enumerate(props):
+        known = stored.known(prop)
+        if known and not rehunt_known:
+            ph = PropertyHunt(prop, status="known", phases=["replay"], file=known[0].path,
+                              message=known[0].result.message if known[0].result else "")
+            ph.counterexample, ph.replay = known[0].counterexample, known[0].result
+            results[prop] = ph
+            continue
+        t1 = time.perf_counter()
+        prop_deadline = None
+        if deadline is not None:
+            prop_deadline = t1 + max(0.0, deadline - t1) / (len(props) - n)
+        ph, failures = search_property(space, prop, protocol, interp, max_examples=max_examples, seed=seed,
+                                       deadline=prop_deadline, shrink_limit=shrink_limit)
+        for phase in ph.phases:
+            if phase not in phases_run:
+                phases_run.append(phase)
+        if failures:
+            _confirm(ph, failures, protocol, interp, seed, out_dir if write else None, plot, phases_run)
+        ph.seconds = time.perf_counter() - t1
+        results[prop] = ph
+    return HuntResult(protocol.id, protocol.hash(), [p.name for p in plist], interp.name, seed, max_examples, budget_s,
+                      budget_s is None, kinds, results, stored, written + [p.file for p in results.values()
+                                                                           if p.status == "new" and p.file],
+                      time.perf_counter() - t0, phases_run)
+
+
+def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int,
+             out_dir: str | Path | None, plot: bool, phases_run: list[str]) -> None:
+    """Exact re-check of the failing cases, most shrunk first; write the first confirmed one."""
+    if "exact-check" not in phases_run:
+        phases_run.append("exact-check")
+    ph.phases.append("exact-check")
+    for case in reversed(failures):
+        rr = check_exact(protocol, case.params, interp, case.scenario, ph.property)
+        if not rr.reproduces:
+            continue
+        hit = first_violation(rr.trace, ph.property) if rr.trace is not None else None
+        cx = Counterexample(protocol.id, protocol.hash(), interp, case.params, ph.property, case.scenario,
+                            rr.step or 0, rr.vehicle or 0, rr.margin, rr.margin_float or float("nan"),
+                            hit.detail if hit else "",
+                            Found("hunt", seed, "shrink" if "shrink" in ph.phases else "generate", ph.examples,
+                                  case.kind), _protocol_file(protocol))
+        ph.counterexample, ph.replay, ph.message = cx, rr, rr.message
+        if out_dir is None:
+            ph.status = "new"
+            return
+        path = Path(out_dir) / cx.relative_path()
+        if path.exists():
+            ph.status, ph.file = "known", str(path)
+            ph.message += " (the same counterexample is already stored)"
+            return
+        wr = write_counterexample(cx, out_dir, protocol=protocol, checked=rr, plot=plot)
+        if "write" not in phases_run:
+            phases_run.append("write")
+        ph.phases.append("write")
+        ph.status, ph.file = "new", str(wr.path)
+        return
+    ph.status = "float-only"
+    ph.message = f"{len(failures)} failing float scenario(s) were not confirmed by the exact replay"
+
+
+def _protocol_file(protocol: Protocol) -> str | None:
+    """The variant file to record for a protocol that is neither built in nor shipped (else None)."""
+    from ..protocols import BUILTIN, shipped_variants
+
+    if protocol.id in BUILTIN or protocol.id in shipped_variants():
+        return None
+    return protocol.origin

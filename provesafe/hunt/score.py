@@ -1,0 +1,129 @@
+"""How close a (float) trace came to violating each monitored property: the search's guide.
+
+The score of a property is a signed margin [m], negative or zero when the property is violated:
+it is what ``hypothesis.target()`` climbs (its negation). Scores steer the search only; a violation
+counts when the simulator's monitors report it and the exact replay confirms it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..interpretations import Interpretation
+from ..params import Params
+from ..sim.api import Trace
+
+
+def _array(a: Any) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.dtype == object:
+        arr = np.vectorize(lambda x: np.nan if x is None else float(x), otypes=[float])(arr)
+    return arr.astype(float)
+
+
+def pair_gaps(trace: Trace) -> np.ndarray:
+    """Gap [m] of every vehicle to the vehicle ahead of it in its lane at step 0, per step
+    (shape [steps, vehicles], NaN for front vehicles and for steps where the two are in different lanes)."""
+    x = _array(trace.x)
+    n = x.shape[1]
+    lanes0 = [vs.lane for vs in trace.scenario.vehicles]
+    x0 = [vs.x for vs in trace.scenario.vehicles]
+    out = np.full_like(x, np.nan)
+    lane = None if trace.lane is None else np.asarray(trace.lane)
+    for i in range(n):
+        ahead = [j for j in range(n) if j != i and lanes0[j] == lanes0[i] and x0[j] > x0[i]]
+        if not ahead:
+            continue
+        j = min(ahead, key=lambda k: x0[k])
+        gap = x[:, j] - x[:, i]
+        if lane is not None and lane.shape == x.shape:
+            gap = np.where(lane[:, i] == lane[:, j], gap, np.nan)
+        out[:, i] = gap
+    return out
+
+
+def _nanmin(a: np.ndarray) -> float:
+    finite = a[np.isfinite(a)]
+    return float(finite.min()) if finite.size else math.inf
+
+
+def property_scores(trace: Trace, params: Params, interp: Interpretation) -> dict[str, float]:
+    """Signed margin [m] per property (smaller is closer to a violation; <= 0 when violated)."""
+    gaps = pair_gaps(trace)
+    threshold = 0.0
+    if interp.get("safe") == "length" and params.vehicle_length is not None:
+        threshold = float(params.vehicle_length)
+    scores = {"collision": _nanmin(gaps) - threshold, "min-gap": _nanmin(gaps) - float(params.d_min)}
+    inv: float = math.inf
+    iv_m: float = math.inf
+    hv_m: float = math.inf
+    if trace.margin is not None:
+        m = _array(trace.margin)
+        inv = _nanmin(m)
+        classes = np.array([vs.cls for vs in trace.scenario.vehicles])
+        if m.ndim == 2 and m.shape[1] == len(classes):
+            iv_m = _nanmin(m[:, classes == "iv"]) if (classes == "iv").any() else math.inf
+            hv_m = _nanmin(m[:, classes == "hv"]) if (classes == "hv").any() else math.inf
+    scores["invariant"] = inv
+    scores["mpc-infeasible"] = iv_m
+    scores["hv-rule"] = hv_m
+    scores["lane-change"] = math.inf
+    worst = trace.meta.get("min_margin") if isinstance(trace.meta, dict) else None
+    if isinstance(worst, dict):  # the simulator's own monitors (smallest margin per property)
+        for prop, rec in worst.items():
+            try:
+                scores[prop] = float(rec["margin"])
+            except (KeyError, TypeError, ValueError):
+                continue
+    for viol in trace.violations:
+        try:
+            vm = float(viol.margin)
+        except (TypeError, ValueError):
+            vm = 0.0
+        if not math.isfinite(vm):
+            vm = 0.0
+        prev: float = scores.get(viol.property, math.inf)
+        scores[viol.property] = min(prev, vm, 0.0)
+    return scores
+
+
+def _relative_loss(gaps: np.ndarray, threshold: float) -> float:
+    """min over pairs and steps of (gap_t - threshold) / (gap_0 - threshold): 1 when no gap ever shrinks,
+    <= 0 when some gap reaches the threshold (pairs already at or below it at step 0 are skipped)."""
+    if gaps.shape[0] == 0:
+        return math.inf
+    g0 = gaps[0] - threshold
+    ok = np.isfinite(g0) & (g0 > 0)
+    if not ok.any():
+        return math.inf
+    rel = (gaps[:, ok] - threshold) / g0[ok]
+    return _nanmin(rel)
+
+
+def guides(trace: Trace, params: Params, interp: Interpretation) -> dict[str, float]:
+    """Search guides per property, larger is closer to a violation (what ``hypothesis.target`` maximises).
+
+    collision / min-gap: the fraction of the initial gap (above the threshold) lost at worst, so that
+    a scenario whose gap starts small is not mistaken for progress; the others: minus the score [m].
+    """
+    scores = property_scores(trace, params, interp)
+    gaps = pair_gaps(trace)
+    out = {k: -v for k, v in scores.items() if math.isfinite(v)}
+    threshold = 0.0
+    if interp.get("safe") == "length" and params.vehicle_length is not None:
+        threshold = float(params.vehicle_length)
+    for prop, thr in (("collision", threshold), ("min-gap", float(params.d_min))):
+        rel = _relative_loss(gaps, thr)
+        if math.isfinite(rel):
+            out[prop] = 1.0 - rel
+        if violated(trace, prop):
+            out[prop] = max(out.get(prop, 1.0), 1.0) + 1.0
+    return out
+
+
+def violated(trace: Trace, prop: str) -> bool:
+    """The simulator's monitors report a violation of *prop* in *trace*."""
+    return any(v.property == prop for v in trace.violations)

@@ -1,0 +1,42 @@
+"""Every committed counterexample still shows its recorded violation (exact replay).
+
+counterexamples/EXPECTED lists the files that must exist, so that an emptied or renamed directory
+fails instead of silently passing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from provesafe.hunt.counterexample import iter_files, load_counterexample, replay
+
+ROOT = Path(__file__).resolve().parents[2] / "counterexamples"
+EXPECTED = ROOT / "EXPECTED"
+
+
+def _expected() -> list[str]:
+    if not EXPECTED.exists():
+        return []
+    lines = [ln.strip() for ln in EXPECTED.read_text(encoding="utf-8").splitlines()]
+    return [ln for ln in lines if ln and not ln.startswith("#")]
+
+
+FILES = [p.relative_to(ROOT).as_posix() for p in iter_files(ROOT)] if ROOT.is_dir() else []
+
+
+def test_manifest_matches_directory() -> None:
+    """The counterexample directory holds exactly the files the manifest lists (and is not empty)."""
+    assert _expected(), "counterexamples/EXPECTED lists no files"
+    assert sorted(_expected()) == sorted(FILES)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_counterexample_reproduces(name: str) -> None:
+    """The exact replay shows the recorded violation at the recorded step, vehicle and margin."""
+    cx = load_counterexample(ROOT / name)
+    rr = replay(cx, source=name)
+    assert rr.protocol_matches, rr.message
+    assert rr.reproduces, rr.message
+    assert (cx.step, cx.vehicle, cx.margin) == (rr.step, rr.vehicle, rr.margin)

@@ -1,0 +1,23 @@
+"""Determinism: the same seed and max_examples give the same hunt."""
+
+from __future__ import annotations
+
+from provesafe import get_protocol, load_params
+from provesafe.hunt import hunt
+
+
+def _summary(seed: int) -> dict:
+    r = hunt(get_protocol("hunt-broken-no-quadratic"), load_params("paper"), properties=["collision", "invariant"],
+             max_examples=8, shrink_limit=10, max_steps=120, seed=seed, out_dir=None)
+    d = r.to_dict()
+    for key in ("seconds",):
+        d.pop(key)
+    for p in d["properties"].values():
+        p.pop("seconds")
+        p.pop("first_hit_seconds")
+    return d
+
+
+def test_same_seed_same_result() -> None:
+    """Two runs with seed 3 and 8 examples agree on everything but the time taken."""
+    assert _summary(3) == _summary(3)

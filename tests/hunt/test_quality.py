@@ -1,0 +1,48 @@
+"""Quality: the hunter finds known bugs within a fixed example budget, and finds nothing in an
+over-conservative protocol. This is what makes 'nothing found' on the paper's protocol mean something."""
+
+from __future__ import annotations
+
+import pytest
+
+from provesafe import get_protocol, load_params
+from provesafe.hunt import hunt
+
+PAPER = load_params("paper")
+BUDGET = {"max_examples": 60, "shrink_limit": 25, "max_steps": 250, "out_dir": None, "seed": 0}
+
+BROKEN = [
+    ("hunt-broken-half-quadratic", "collision"),
+    ("hunt-broken-no-quadratic", "collision"),
+    ("hunt-broken-hv-behind-ignored", "collision"),
+    ("hunt-broken-weak-brake", "collision"),
+    ("hunt-broken-optimistic-prediction", "collision"),
+    ("hunt-broken-no-dmin", "min-gap"),
+]
+
+
+@pytest.mark.parametrize(("variant", "prop"), BROKEN)
+def test_broken_variant_is_falsified(variant: str, prop: str) -> None:
+    """A deliberately broken variant is falsified (exact replay) within 60 examples."""
+    result = hunt(get_protocol(variant), PAPER, properties=[prop], **BUDGET)
+    outcome = result.properties[prop]
+    assert "new" == outcome.status, result.text()
+    assert outcome.replay is not None and outcome.replay.reproduces
+    assert outcome.counterexample is not None and outcome.counterexample.margin is not None
+
+
+def test_conservative_variant_is_not_falsified() -> None:
+    """The over-conservative brick-wall variant shows no collision within 30 examples."""
+    result = hunt(get_protocol("hunt-conservative-brickwall"), PAPER, properties=["collision"],
+                  **{**BUDGET, "max_examples": 30})
+    assert "none" == result.properties["collision"].status, result.text()
+    assert 30 == result.properties["collision"].examples
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("prop", ["collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule"])
+def test_conservative_variant_is_not_falsified_long(prop: str) -> None:
+    """The brick-wall variant survives 150 examples per property (no confirmed violation)."""
+    result = hunt(get_protocol("hunt-conservative-brickwall"), PAPER, properties=[prop],
+                  **{**BUDGET, "max_examples": 150})
+    assert result.properties[prop].status in ("none", "float-only"), result.text()
