@@ -127,7 +127,9 @@ def parse_expression(text: str, *, field: str, source: str | None = None,
 def format_expression(expr: sp.Expr) -> str:
     """Print *expr* in the grammar :func:`parse_expression` reads.
 
-    The output reads back to an expression equal (sympy ``==``) to *expr*; this is checked,
+    The output reads back to an expression mathematically equal to *expr* (the difference expands
+    to 0; sympy may canonicalise the re-read expression differently, e.g. ``-(T + W)/T`` reads back
+    as ``(-T - W)/T``); this is checked,
     and a :class:`ValueError` is raised for an expression the grammar cannot write (floats,
     other functions, ``I``, ``pi``, ...); a :class:`TypeError` for a non-sympy argument.
     The size limits of the parser are not applied to the check, so e.g. ``v**20`` formats
@@ -135,6 +137,9 @@ def format_expression(expr: sp.Expr) -> str:
     """
     if not isinstance(expr, sp.Expr):
         raise TypeError(f"not a sympy expression: {expr!r}")
+    if expr.has(sp.Float):
+        raise ValueError(f"{sp.sstr(expr)} cannot be written in the expression grammar: it holds a float; "
+                         "use exact rationals")
     text = sp.sstr(expr)
     symbols = {s.name: s for s in expr.free_symbols if isinstance(s, sp.Symbol)}
     try:
@@ -142,7 +147,7 @@ def format_expression(expr: sp.Expr) -> str:
                        limits=_SYNTAX_ONLY).parse()
     except UnsafeExpression as err:
         raise ValueError(f"{text} cannot be written in the expression grammar: {err.message}") from err
-    if back != expr:
+    if back != expr and sp.expand(back - expr) != 0:
         raise ValueError(f"{text} cannot be written in the expression grammar: it reads back as {back}")
     return text
 
