@@ -147,7 +147,7 @@ def format_expression(expr: sp.Expr) -> str:
                        limits=_SYNTAX_ONLY).parse()
     except UnsafeExpression as err:
         raise ValueError(f"{text} cannot be written in the expression grammar: {err.message}") from err
-    if back != expr and sp.expand(back - expr) != 0:
+    if back != expr and sp.expand((back - expr).doit()) != 0:
         raise ValueError(f"{text} cannot be written in the expression grammar: it reads back as {back}")
     return text
 

@@ -27,8 +27,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from . import run as simulate
-    from .plots import plot_fig4, plot_trace
-    from .scenarios import fig4, fig5_scenario, two_vehicle
+    from .plots import plot_fig4, plot_fig5, plot_lane_strip, plot_trace
+    from .scenarios import FIG5_STEPS, fig4, fig5_scenario, two_vehicle
     from .traceio import save_trace
 
     if args.scenario not in SCENARIOS:
@@ -47,14 +47,17 @@ def run(args: argparse.Namespace) -> int:
                           "last step", "points": [asdict(p) for p in points]}, text)
         return EXIT_OK
     if args.scenario == "fig5":
-        scenario = fig5_scenario(steps=100 if args.short else 600)
+        scenario = fig5_scenario(steps=FIG5_STEPS["short" if args.short else "full"])
     elif args.scenario == "stopped-leader":
         scenario = two_vehicle(gap=20, v=10, vL=0, steps=100 if args.short else 400, iv_choice="max-feasible",
                                name="stopped-leader")
     else:
         scenario = two_vehicle(steps=100 if args.short else 400)
     trace = simulate(scenario, common.protocol, params, common.interpretation, exact=args.exact)
-    if args.plot:
+    if args.plot and args.scenario == "fig5":
+        plot_fig5(trace, args.plot)
+        plot_lane_strip(trace, Path(args.plot).with_name(Path(args.plot).stem + "-lanes.png"))
+    elif args.plot:
         plot_trace(trace, args.plot)
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -10,21 +10,24 @@ For HVs ahead, IVs read a turn light that is on as state ``processing`` (Section
 * ``lane_change_conditions(...)``: the lane-change protocol (i)-(iv) for an IV in state wait, with the
   right-hand sides from ``Protocol.condition_rhs`` (never re-typed).
 
-The multi-lane stepping loop (MPC (15) with a fixed steering profile) is NOT implemented yet:
-``run_multilane`` raises a ProvesafeError saying so.
+* ``hv_conditions(...)``: the HV rule's lane-change conditions (i)-(ii) (``hv.i`` / ``hv.ii``).
+* ``lemma2_time(...)``: the T of condition (iv) per Lemma 2 and the ``lemma2.sign`` reading, with Lemma 2's
+  own hypotheses (d_s > 3 W_l / sqrt 2, eq. (16)) evaluated and recorded.
+* ``audit_lane_changes(trace, ...)``: the independent monitor -- every lane-change start in a trace is
+  re-checked from the trace arrays with the sets recomputed pair by pair from their definitions.
+
+The stepping loop itself is ``provesafe.sim.multilane``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
-import numpy as np
-import sympy as sp
-
-from ..compile import exact_function
-from ..errors import ProvesafeError
+from ..compile import exact_function, to_fraction
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
@@ -58,27 +61,32 @@ class SafetySets:
 
 def safety_sets(view: LaneView, i: int) -> SafetySets:
     """C+_I1 (9), C+_I2 (10), C+_H (11), C-_I (12), C-_H (13) and C^Yield (14) of vehicle *i*."""
-    beta = np.array(view.beta)
-    alpha = np.array(view.alpha)
-    state = np.array(view.state)
-    iv = np.array([c == "iv" for c in view.cls])
-    others = np.arange(len(beta)) != i
-    ahead = np.array([view.x[i] <= xj for xj in view.x])
-    behind = np.array([view.x[i] >= xk for xk in view.x])
-    own = {beta[i], alpha[i]}
-    in_own = np.isin(beta, list(own))
-    plans_own = np.isin(alpha, list(own)) | in_own
-    plus_i1 = iv & others & ahead & in_own & (state == "free")
-    plus_i2 = iv & others & ahead & plans_own & np.isin(state, ["wait", "processing"])
-    plus_h = ~iv & ahead & others
-    minus_i = iv & others & behind & (in_own | (np.isin(alpha, list(own)) & (state == "processing")))
-    minus_h = ~iv & behind & others
-    yield_ = others & ahead & ((beta == beta[i]) | (alpha == beta[i])) & (state == "processing")
-
-    def s(mask: np.ndarray) -> frozenset[int]:
-        return frozenset(int(k) for k in np.nonzero(mask)[0])
-
-    return SafetySets(s(plus_i1), s(plus_i2), s(plus_h), s(minus_i), s(minus_h), s(yield_))
+    x, beta, alpha, state, cls = view.x, view.beta, view.alpha, view.state, view.cls
+    own = (beta[i], alpha[i])
+    xi = x[i]
+    i1, i2, hp, mi, mh, yl = [], [], [], [], [], []
+    for j in range(len(x)):
+        if j == i:
+            continue
+        iv = cls[j] == "iv"
+        ahead, behind = xi <= x[j], xi >= x[j]
+        in_own = beta[j] in own
+        moving = state[j] in ("wait", "processing")
+        if ahead:
+            if iv and in_own and state[j] == "free":
+                i1.append(j)
+            if iv and moving and (in_own or alpha[j] in own):
+                i2.append(j)
+            if not iv:
+                hp.append(j)
+            if (beta[j] == beta[i] or alpha[j] == beta[i]) and state[j] == "processing":
+                yl.append(j)
+        if behind:
+            if iv and (in_own or (alpha[j] in own and state[j] == "processing")):
+                mi.append(j)
+            if not iv:
+                mh.append(j)
+    return SafetySets(frozenset(i1), frozenset(i2), frozenset(hp), frozenset(mi), frozenset(mh), frozenset(yl))
 
 
 @dataclass(frozen=True)
@@ -90,65 +98,238 @@ class ConditionResult:
     margin: Any
 
 
+_COMPILED: dict[tuple[Any, ...], tuple[Any, tuple[str, ...], Protocol]] = {}
+
+
+def condition_function(protocol: Protocol, interp: Interpretation, params: Params,
+                       cid: str) -> tuple[Any, tuple[str, ...]]:
+    """The right-hand side of condition *cid* (``Protocol.condition_rhs``) with the parameters substituted,
+    compiled to an exact evaluator; returns (fn, argument names). ``T`` [s] stays an argument. Cached."""
+    key = (id(protocol), interp.label(), params, cid)
+    hit = _COMPILED.get(key)
+    if hit is not None and hit[2] is protocol:
+        return hit[0], hit[1]
+    if True:
+        cls = protocol.condition(cid).who
+        expr = protocol.condition_rhs(cid, interp).xreplace(params.subs(cls))
+        names = tuple(sorted(s.name for s in expr.free_symbols))  # type: ignore[attr-defined]
+        fn = exact_function(expr, names)
+        _COMPILED[key] = (fn, names, protocol)  # the protocol is kept: its id cannot be reused
+    return fn, names
+
+
+def _rhs(protocol: Protocol, interp: Interpretation, params: Params, cid: str, **args: Any) -> Fraction:
+    fn, names = condition_function(protocol, interp, params, cid)
+    return to_fraction(fn(*[Fraction(args[n]) for n in names]))
+
+
 def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, view: LaneView,
                            v: Sequence[Any], i: int, *, T: Any) -> list[ConditionResult]:
     """The lane-change protocol (i)-(iv) for IV *i* in state wait (Section III.B).
 
     c^j: the vehicle of C+_I1 minimising x(c) - x(c^i) + d_s(v(c), a) (MPC (15)); c^l: the vehicle of
     C*_I2 u C+_H with the smallest x (``cstar`` literal: C*_I2 = C+_I2); (iii) over C-_I, (iv) over C-_H
-    with the time T [s]. v: speeds over the previous slot [m/s]. Exact for Fraction inputs.
+    with the time T [s]. v: speeds over the previous slot [m/s]. Evaluated exactly: float inputs are
+    taken at their exact binary value (``Fraction(float)``), so the result is exact for the given state.
     """
     interp = interp or Interpretation()
     sets = safety_sets(view, i)
-    values = params.subs("iv")
-
-    def rhs(cid: str) -> Any:
-        expr = protocol.condition_rhs(cid, interp).xreplace(values)
-        t_exact = sp.Rational(T.numerator, T.denominator) if hasattr(T, "denominator") else sp.nsimplify(T)
-        expr = expr.xreplace({s: t_exact for s in expr.free_symbols if s.name == "T"})  # type: ignore
-        names = sorted(s.name for s in expr.free_symbols)  # type: ignore[attr-defined]
-        fn = exact_function(expr, names)
-        return fn, names
-
+    X = [Fraction(x) for x in view.x]
+    V = [Fraction(s) for s in v]
+    T = Fraction(T)
     out: list[ConditionResult] = []
-    xi = view.x[i]
-    ds_fn, ds_names = rhs("iv.ii")
-    # (i) to c^j in C+_I1
-    if sets.plus_i1:
-        def key(c: int) -> Any:
-            return view.x[c] - xi + _call(ds_fn, ds_names, v=v[c])
-
-        j = min(sets.plus_i1, key=key)
-        fn, names = rhs("iv.i")
-        m = view.x[j] - xi - _call(fn, names, v=v[i], vL=v[j])
+    xi = X[i]
+    j = cj_of(protocol, interp, params, X, V, i, sets.plus_i1)
+    if j is not None:
+        m = X[j] - xi - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
         out.append(ConditionResult("iv.i", m >= 0, m))
     else:
         out.append(ConditionResult("iv.i", True, None))
-    # (ii) to c^l
     cand = sets.plus_i2 | sets.plus_h
     if cand:
-        l_ = min(cand, key=lambda c: view.x[c])
-        m = view.x[l_] - xi - _call(ds_fn, ds_names, v=v[i])
+        l_ = min(cand, key=lambda c: (X[c], c))
+        m = X[l_] - xi - _rhs(protocol, interp, params, "iv.ii", v=V[i])
         out.append(ConditionResult("iv.ii", m >= 0, m))
     else:
         out.append(ConditionResult("iv.ii", True, None))
-    # (iii) every c^k in C-_I
-    fn, names = rhs("iv.iii")
-    ms = [xi - view.x[k] - _call(fn, names, vF=v[k]) for k in sets.minus_i]
+    ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in sets.minus_i]
     out.append(ConditionResult("iv.iii", all(m >= 0 for m in ms), min(ms) if ms else None))
-    fn, names = rhs("iv.iv")
-    ms = [xi - view.x[k] - _call(fn, names) for k in sets.minus_h]
+    ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in sets.minus_h]
     out.append(ConditionResult("iv.iv", all(m >= 0 for m in ms), min(ms) if ms else None))
     return out
 
 
-def _call(fn: Any, names: list[str], **args: Any) -> Any:
-    return fn(*[args[n] for n in names])
+def cj_of(protocol: Protocol, interp: Interpretation, params: Params, X: Sequence[Any], V: Sequence[Any], i: int,
+          plus_i1: Iterable[int]) -> int | None:
+    """c^j of MPC (15): argmin over C+_I1 of x(c) - x(c^i) + d_s(v(c), a) (d_s from condition iv.ii's right-hand
+    side, which is d_s(v, a_min)); ties broken by index. None when C+_I1 is empty."""
+    members = sorted(plus_i1)
+    if not members:
+        return None
+    return min(members, key=lambda c: (Fraction(X[c]) - Fraction(X[i])
+                                       + _rhs(protocol, interp, params, "iv.ii", v=Fraction(V[c])), c))
+
+
+# --- HV rule (multi-lane) -------------------------------------------------------------------
+@dataclass(frozen=True)
+class HVNeighbours:
+    """The vehicles of the HV multi-lane rule: c^j2 (leader in the current lane), c^j1 (nearest vehicle with
+    x >= x(c^h) in the target lane) and c^i (nearest vehicle with x <= x(c^h) in the target lane)."""
+
+    j2: int | None
+    j1: int | None
+    behind: int | None
+
+
+def hv_neighbours(x: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -> HVNeighbours:
+    """``HVNeighbours`` of HV *h* with target lane *alpha_h* (ties by index)."""
+    n = len(x)
+    same = [c for c in range(n) if c != h and beta[c] == beta[h] and x[c] > x[h]]
+    ahead = [c for c in range(n) if c != h and beta[c] == alpha_h and x[c] >= x[h]]
+    behind = [c for c in range(n) if c != h and beta[c] == alpha_h and x[c] <= x[h]]
+    return HVNeighbours(min(same, key=lambda c: (x[c], c)) if same else None,
+                        min(ahead, key=lambda c: (x[c], c)) if ahead else None,
+                        max(behind, key=lambda c: (x[c], -c)) if behind else None)
+
+
+def hv_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, x: Sequence[Any],
+                  v: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -> list[ConditionResult]:
+    """HV lane-change conditions (i)-(ii) of the rule for HVs in multi-lane traffic (strict inequalities,
+    right-hand sides ``hv.i`` / ``hv.ii`` from the protocol); vacuous when c^j1 / c^i does not exist."""
+    interp = interp or Interpretation()
+    nb = hv_neighbours(x, beta, alpha_h, h)
+    X = [Fraction(z) for z in x]
+    out = []
+    if nb.j1 is None:
+        out.append(ConditionResult("hv.i", True, None))
+    else:
+        m = X[nb.j1] - X[h] - _rhs(protocol, interp, params, "hv.i", v=Fraction(v[h]))
+        out.append(ConditionResult("hv.i", m > 0, m))
+    if nb.behind is None:
+        out.append(ConditionResult("hv.ii", True, None))
+    else:
+        m = X[h] - X[nb.behind] - _rhs(protocol, interp, params, "hv.ii", vF=Fraction(v[nb.behind]))
+        out.append(ConditionResult("hv.ii", m > 0, m))
+    return out
+
+
+# --- Lemma 2: the time T of condition (iv) ----------------------------------------------------
+@dataclass(frozen=True)
+class LaneTime:
+    """The T [s] used in condition (iv) and what Lemma 2 says about it.
+
+    reading: ``lemma2.sign`` (``literal``: T = v/a_min, negative; ``magnitude``: T = -v/a_min, the time to
+    stop); ds: d_s(v, a_min) [m]; hyp_width: Lemma 2's d_s > 3 W_l / sqrt(2); hyp_eq16: eq. (16) under
+    ``lemma2.cos`` (float evaluation: evidence only, recorded in the trace)."""
+
+    T: Fraction
+    reading: str
+    negative: bool
+    ds: Fraction
+    hyp_width: bool
+    hyp_eq16: bool
+
+
+def lemma2_time(protocol: Protocol, interp: Interpretation | None, params: Params, v: Any) -> LaneTime:
+    """T for condition (iv) per Lemma 2 at own speed *v* [m/s] (a_min per ``lane.a``)."""
+    interp = interp or Interpretation()
+    a = params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min
+    v = Fraction(v)
+    reading = interp.get("lemma2.sign")
+    T = v / a if reading == "literal" else -v / a
+    ds = _rhs(protocol, interp, params, "iv.ii", v=v)
+    W = float(params.lane_width)
+    d = float(ds)
+    hyp_width = d > 3 * W / math.sqrt(2)
+    angle = d / float(params.h) if interp.get("lemma2.cos") == "literal" else (3 * W / d if d > 0 else 0.0)
+    hyp16 = d * d * (1 - math.cos(angle)) > 3 * W * W
+    return LaneTime(T, reading, T < 0, ds, hyp_width, hyp16)
+
+
+# --- the independent monitor: lane-change starts checked from a trace -------------------------
+@dataclass
+class StartCheck:
+    """One lane-change start found in a trace (fsm wait -> processing at *step*), re-checked."""
+
+    step: int
+    vehicle: int
+    cls: str
+    from_lane: int
+    to_lane: int
+    margins: dict[str, Any]
+    holds: bool
+    T: Any = None
+
+
+def audit_lane_changes(trace: Any, protocol: Protocol, params: Params,
+                       interp: Interpretation | None = None) -> list[StartCheck]:
+    """Re-check every lane-change start of *trace* from its arrays only (x, v, lane, fsm and the scenario's
+    target lanes), with the safety-related sets recomputed pair by pair from their definitions (eqs. (9)-(13),
+    not ``safety_sets``) and the protocol's right-hand sides. A start at step t is fsm[t-1] = wait and
+    fsm[t] = processing; s(t-h) = fsm[t-1]; alpha = target lane while in wait/processing, else the lane;
+    an HV's turn light (on in wait/processing) reads as processing. Exact at the trace's values."""
+    interp = interp or Interpretation()
+    specs = trace.scenario.vehicles
+    n = len(specs)
+    fsm = trace.fsm
+    out: list[StartCheck] = []
+    for t in range(1, len(trace.times)):
+        for i in range(n):
+            if not (fsm[t - 1][i] == "wait" and fsm[t][i] == "processing"):
+                continue
+            X = [Fraction(float(z)) if not isinstance(z, Fraction) else z for z in trace.x[t]]
+            V = [Fraction(float(z)) if not isinstance(z, Fraction) else z for z in trace.v[t]]
+            beta = [int(b) for b in trace.lane[t]]
+            prev = [str(s) for s in fsm[t - 1]]
+            alpha = [specs[k].target_lane if prev[k] in ("wait", "processing") and specs[k].target_lane is not None
+                     else beta[k] for k in range(n)]
+            seen = [("processing" if specs[k].cls == "hv" and prev[k] in ("wait", "processing") else prev[k])
+                    for k in range(n)]
+            if specs[i].cls == "hv":
+                margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i)
+                holds = all(m is None or m > 0 for m in margins.values())
+                out.append(StartCheck(t, i, "hv", beta[i], alpha[i], margins, holds))
+                continue
+            own = {beta[i], alpha[i]}
+            isiv = [s.cls == "iv" for s in specs]
+            i1 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and beta[j] in own and seen[j] == "free"]
+            i2 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and seen[j] in ("wait", "processing")
+                  and (alpha[j] in own or beta[j] in own)]
+            hp = [j for j in range(n) if j != i and not isiv[j] and X[i] <= X[j]]
+            mi = [k for k in range(n) if k != i and isiv[k] and X[i] >= X[k]
+                  and (beta[k] in own or (alpha[k] in own and seen[k] == "processing"))]
+            mh = [k for k in range(n) if k != i and not isiv[k] and X[i] >= X[k]]
+            T = lemma2_time(protocol, interp, params, V[i]).T
+            margins = {}
+            if i1:
+                j = min(i1, key=lambda c: (X[c] - X[i] + _rhs(protocol, interp, params, "iv.ii", v=V[c]), c))
+                margins["iv.i"] = X[j] - X[i] - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
+            else:
+                margins["iv.i"] = None
+            cand = i2 + hp
+            margins["iv.ii"] = (min(X[c] for c in cand) - X[i] - _rhs(protocol, interp, params, "iv.ii", v=V[i])
+                                if cand else None)
+            margins["iv.iii"] = (min(X[i] - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in mi)
+                                 if mi else None)
+            margins["iv.iv"] = (min(X[i] - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in mh)
+                                if mh else None)
+            holds = all(m is None or m >= 0 for m in margins.values())
+            out.append(StartCheck(t, i, "iv", beta[i], alpha[i], margins, holds, T))
+    return out
+
+
+def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: list[Fraction], V: list[Fraction],
+              beta: list[int], target: int, h: int) -> dict[str, Any]:
+    ahead = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] >= X[h]]
+    behind = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] <= X[h]]
+    m1 = (min(X[c] for c in ahead) - X[h] - _rhs(protocol, interp, params, "hv.i", v=V[h])) if ahead else None
+    m2 = (min(X[h] - X[c] - _rhs(protocol, interp, params, "hv.ii", vF=V[c]) for c in behind) if behind else None)
+    return {"hv.i": m1, "hv.ii": m2}
 
 
 def run_multilane(scenario: Scenario, protocol: Protocol, params: Params, interpretation: Interpretation | None,
                   **options: Any) -> Trace:
-    """Not implemented yet: the multi-lane stepping loop (FSM, MPC (15), HV lane changes)."""
-    raise ProvesafeError("the multi-lane simulator (lane changes, MPC (15)) is not implemented yet; only "
-                         "single-lane scenarios can be simulated", field="scenario", value=scenario.name,
-                         hint="Use one lane and no target_lane.")
+    """The multi-lane stepping loop (``provesafe.sim.multilane.run_multilane``)."""
+    from .multilane import run_multilane as run
+
+    return run(scenario, protocol, params, interpretation, **options)

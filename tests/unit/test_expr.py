@@ -392,4 +392,4 @@ def test_random_trees_parse_and_round_trip(tree: Tree) -> None:
         return
     actual = parse(text)
     assert expected == actual
-    assert 0 == sp.expand(parse(format_expression(actual)) - actual)
+    assert 0 == sp.expand((parse(format_expression(actual)) - actual).doit())

@@ -1,0 +1,594 @@
+"""The multi-lane stepping loop (Section III): FSM free / wait / processing, following, lane changes.
+
+World: lanes 1, 0, -1 at y = lane * W_l. Every vehicle has a pose (x, y, theta), a current lane beta and
+a target lane alpha (alpha = beta without a request), an FSM state and, for an HV, a turn light (on in
+wait and processing). A request (``VehicleSpec.target_lane``, ``request_at``; the target must be an
+adjacent lane) puts the vehicle in state wait at slot ``request_at``; s(t-h) is the state during the
+previous slot (every vehicle is free before slot 0), so wait -> processing happens at t >= request_at + 1.
+
+Per slot t, in this order (floats only; the unicycle's trigonometric values are not rational):
+
+1. **Transitions.** free -> wait on request. An IV in wait moves to processing iff the lane-change
+   protocol (i)-(iv) holds (``lanechange.lane_change_conditions``; T of (iv) from ``lemma2_time`` per
+   ``lemma2.sign``: the literal T = v/a_min is negative and is used as printed). An HV in wait moves
+   to processing as soon as the HV rule's (i)-(ii) hold (the nominal driver changes lanes at the first
+   allowed moment). IVs see an HV with its turn light on as ``processing`` (Section III).
+2. **HVs.** free/wait: keep the ``multi.hv`` row (distance per ``multi.hv-distance``) to c^j2, the
+   leader in the current lane; processing: ``multi.hv.processing`` (d_s(v, a^h_min)) to both c^j2 and
+   c^j1 (nearest vehicle with x >= x(c^h) in the target lane). Inside the rule a pluggable behaviour
+   picks the acceleration: ``hv_policy`` (adversary), ``Scenario.hv_actions``, or the nominal driver.
+3. **IVs in free/wait** follow per the multi-lane following protocol: c^j2 is the nearest leader in the
+   current lane, or (C^Yield non-empty) the nearest of those and C^Yield, with the row chosen by
+   ``Protocol.rule_key('multi', ...)`` (multi.iv.leader-iv / leader-hv / yield), under MPC (5) (the single
+   lane machinery: ``engine._decide_ivs`` with the fast batched solver or the cvxpy reference). Another
+   lane's vehicle is an "imaginary vehicle": its x and its speed along x.
+4. **IVs in processing** move under the convex part of MPC (15): the speed lies in the intersection of
+   the feasible first moves for c^j (D0 with the lane-change a_min, c^j chosen from C+_I1 by the rule of
+   (15)) and for c^l (d_s with x_t(c^l) held fixed over the horizon, as printed). C+_I1, C+_I2 and C+_H
+   are frozen at the start of the lane change (Section III.B: "considers C+_I1 = C+_I1(t) unchanged");
+   ``cstar=intended`` adds IVs ahead that enter processing later. Both regions are intervals
+   [lower, u*] (monotone distances), so the intersection is [lower, min(u*_j, u*_l)]. MPC (15)'s J only
+   involves y and theta, so the longitudinal choice is: ``optimal``: the feasible speed nearest the
+   desired speed; ``max-feasible`` / ``brake`` / an ``iv_move`` callback as in single lane.
+5. **Steering profile** (our choice; the paper leaves Omega_t to ref. [3]): with Y the target lane
+   centre, theta_ref = theta_max tanh((Y - y) / 1.5 m) and omega = (theta_ref - theta) / 0.15 s, clipped to
+   |omega| <= 0.6 rad/s and so that theta_{t+h} stays in [theta_min, theta_max] = [-pi/8, pi/8]; the pose
+   advances with ``kinematics.step_unicycle``. The lane change completes when |y - Y| < 0.05 m and
+   |theta| < 0.01 rad: y := Y, theta := 0, beta := alpha, state free (light off).
+6. **Monitors** (2-D): collision per the ``safe`` reading -- ``length``: the footprints (vehicle_length x
+   1.8 m rectangles behind the reference point x, rotated by theta) overlap (separating-axis test);
+   point readings: two vehicles occupying a common lane (lateral extent y +- 0.9 m meets the lane band)
+   with |dx| <= 0 (``positive-gap``) or < d_min (``min-gap``), or passing through each other; min-gap;
+   invariant (gap < the distance of the row the vehicle kept); mpc-infeasible; hv-rule; lane-change
+   (``lanechange.audit_lane_changes`` re-checks every start from the trace, independently of step 1).
+
+Trace: ``v`` is the speed along x over the slot ending at that step (what other vehicles see: the
+imaginary vehicle's speed); a vehicle's own MPC uses its unicycle speed input. ``meta['lane_changes']``
+records every start with the condition margins, T and Lemma 2's hypotheses; ``meta['blocked']`` counts,
+per waiting vehicle, the slots each condition failed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ..certify.mpc import HorizonModel, Objective, build_model
+from ..compile import numpy_function
+from ..errors import ProvesafeError
+from ..interpretations import Interpretation
+from ..kinematics import UnicycleState, step_unicycle
+from ..params import Params
+from ..protocol import Protocol, Rule
+from .api import Scenario, Trace
+from .controllers import IVMove, MoveContext, clamp, fallback_speed
+from .drivers import HVPolicy, HVRule, hv_rule
+from .engine import DEFAULT_ALPHA, DEFAULT_SPACING, _decide_ivs, _Distance, _distance, _hv_command, shared_solver
+from .fastmpc import FastMPC, largest_first_move, largest_true
+from .lanechange import (
+    LaneView,
+    SafetySets,
+    audit_lane_changes,
+    cj_of,
+    hv_conditions,
+    hv_neighbours,
+    lane_change_conditions,
+    lemma2_time,
+    safety_sets,
+)
+from .monitors import FLOAT_TOL, Tracker, collision_threshold
+from .world import InvalidScenario, accel_at, validate
+
+THETA_MAX = math.pi / 8
+"""theta_max = -theta_min [rad] of MPC (15)'s heading constraint (our choice; the paper gives none)."""
+CAR_WIDTH = 1.8
+"""Vehicle width [m] for footprints and lane occupancy."""
+Y_SCALE = 1.5
+TAU = 0.15
+OMEGA_MAX = 0.6
+Y_TOL = 0.05
+THETA_TOL = 0.01
+STEERING = (f"theta_ref = (pi/8) tanh((Y - y)/{Y_SCALE} m); omega = (theta_ref - theta)/{TAU} s clipped to "
+            f"|omega| <= {OMEGA_MAX} rad/s and theta in [-pi/8, pi/8]; done when |y - Y| < {Y_TOL} m and "
+            f"|theta| < {THETA_TOL} rad")
+
+
+def steering_rate(y: float, theta: float, target_y: float, h: float) -> float:
+    """The turn rate omega [rad/s] of the steering profile (module docstring, item 5)."""
+    ref = THETA_MAX * math.tanh((target_y - y) / Y_SCALE)
+    omega = max(-OMEGA_MAX, min(OMEGA_MAX, (ref - theta) / TAU))
+    lo, hi = (-THETA_MAX - theta) / h, (THETA_MAX - theta) / h
+    return max(lo, min(hi, omega))
+
+
+@dataclass
+class _LaneChange:
+    """A lane change in progress: frozen sets (at the start), start step, record index."""
+
+    start: int
+    sets: SafetySets
+    record: int
+    plus_h_now: frozenset[int]
+
+
+@dataclass(eq=False)
+class _FixedObstacle:
+    """MPC (15)'s c^l constraint x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a_min), x_t(c^l) held fixed [m]."""
+
+    ds: Callable[..., Any]
+    a: float
+    h: float
+    N: int
+
+    def margin(self, u: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        plan = np.maximum(0.0, u[..., None] + np.arange(self.N) * (self.a * self.h))
+        cum = np.cumsum(plan, axis=-1) * self.h
+        return (gap[..., None] - cum - np.asarray(self.ds(plan), dtype=float)).min(axis=-1)
+
+    def largest(self, lo: float, hi: float, gap: float) -> float:
+        g = np.array([[gap]])
+        return float(largest_true(lambda u: self.margin(u, g) >= -FLOAT_TOL, np.array([lo]), np.array([hi]))[0])
+
+
+def same_row(protocol: Protocol, key: str) -> str:
+    """The first rule key (sorted) whose row equals *key*'s (same distance and braking): the compiled MPC (5)
+    depends on nothing else (``multi.hv``, whose distance follows a reading, is never merged)."""
+    if key == "multi.hv" or key not in protocol.rules:
+        return key
+    rule = protocol.rules[key]
+    for k in sorted(protocol.rules):
+        r = protocol.rules[k]
+        if k != "multi.hv" and (r.distance, r.a) == (rule.distance, rule.a):
+            return k
+    return key
+
+
+def lane_protocol(protocol: Protocol, interp: Interpretation) -> tuple[Protocol, str]:
+    """(protocol, rule key) of MPC (15)'s c^j constraint: condition (i)'s distance (D0) with the lane-change
+    a_min (``lane.a``). An existing row of the rule table is used when one matches; otherwise the row
+    ``lane.cj`` is added to a copy of *protocol*. No formula is re-typed: the distance is the protocol's."""
+    a_name = "a_i" if interp.get("lane.a") == "iv" else "a_h"
+    cond = protocol.condition("iv.i")
+    for k in sorted(protocol.rules):
+        r = protocol.rules[k]
+        if k != "multi.hv" and (r.distance, r.a) == (cond.distance, a_name):
+            return protocol, k
+    rules = dict(protocol.rules)
+    rules["lane.cj"] = Rule(cond.distance, a_name, "MPC (15): following c^j in C+_I1 during a lane change")
+    return replace(protocol, rules=rules), "lane.cj"
+
+
+def _validate_multilane(scenario: Scenario) -> None:
+    validate(scenario)
+    for i, s in enumerate(scenario.vehicles):
+        if s.target_lane is not None and (s.target_lane not in (1, 0, -1) or abs(s.target_lane - s.lane) != 1):
+            raise InvalidScenario("a target lane must be a lane adjacent to the vehicle's lane", source=scenario.name,
+                                  field=f"vehicles[{i}].target_lane", value=s.target_lane)
+
+
+def run_multilane(scenario: Scenario, protocol: Protocol, params: Params, interpretation: Interpretation | None,
+                  *, exact: bool = False, iv_move: IVMove | None = None, hv_policy: HVPolicy | None = None,
+                  solver: FastMPC | None = None, reference: bool = False) -> Trace:
+    """Run a multi-lane scenario (module docstring). ``exact=True`` is refused: the unicycle step is not
+    rational, so a multi-lane run is evidence in floats only."""
+    if exact:
+        raise ProvesafeError("multi-lane scenarios run in floats only (the unicycle step of eq. (1) has "
+                             "trigonometric, non-rational values)", field="exact", value=True,
+                             hint="Run without --exact; exact replay covers single-lane scenarios.")
+    _validate_multilane(scenario)
+    return _Run(scenario, protocol, params, interpretation or Interpretation(), iv_move, hv_policy,
+                solver or shared_solver(), reference).go()
+
+
+class _Run:
+    def __init__(self, scenario: Scenario, protocol: Protocol, params: Params, interp: Interpretation,
+                 iv_move: IVMove | None, hv_policy: HVPolicy | None, solver: FastMPC, reference: bool) -> None:
+        self.sc, self.protocol, self.params, self.interp = scenario, protocol, params, interp
+        self.iv_move, self.hv_policy, self.solver, self.reference = iv_move, hv_policy, solver, reference
+        specs = scenario.vehicles
+        self.n = n = len(specs)
+        self.cls = [s.cls for s in specs]
+        self.h = float(params.h)
+        self.W = float(params.lane_width)
+        self.x = [float(s.x) for s in specs]
+        self.beta = [s.lane for s in specs]
+        self.alpha = list(self.beta)
+        self.y = [self.W * b for b in self.beta]
+        self.theta = [0.0] * n
+        self.vu = [float(s.v) for s in specs]  # unicycle speed input of the previous slot
+        self.vx = list(self.vu)  # speed along x over the previous slot (seen by others)
+        self.fsm_prev = ["free"] * n
+        self.fsm = ["free"] * n
+        self.done = [False] * n
+        self.changes: dict[int, _LaneChange] = {}
+        self.records: list[dict[str, Any]] = []
+        self.blocked: dict[int, dict[str, int]] = {}
+        self.tracker = Tracker()
+        self.counts = {"solves": 0, "unknown": 0, "inexact": 0, "infeasible": 0, "callback_clamped": 0}
+        self.fallback = interp.get("infeasible")
+        self.N = params.horizon
+        self.lane_a = float(params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min)
+        self.lproto, self.key_j = lane_protocol(protocol, interp)
+        self.model_j = build_model(self.lproto, self.key_j, interp, params, self.N, cls="iv")
+        self.dist_j = _distance(self.model_j)
+        ds_expr = protocol.condition_rhs("iv.ii", interp).xreplace(params.subs("iv"))
+        self.ds_np = numpy_function(ds_expr, ["v"])
+        self.fixed = _FixedObstacle(self.ds_np, self.lane_a, self.h, self.N)
+        self.models: dict[str, HorizonModel] = {}
+        self.dists: dict[str, _Distance] = {}
+        self.hv_rules: dict[str, HVRule] = {k: hv_rule(protocol, interp, params, k)
+                                            for k in ("multi.hv", "multi.hv.processing")}
+        self.hv_dist = {k: _distance(build_model(protocol, k, interp, params, 1, cls="hv")) for k in self.hv_rules}
+        self.threshold, self.strict = collision_threshold(interp, params)
+        self.keys_used: list[set[str]] = [set() for _ in range(n)]
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def model(self, key: str) -> HorizonModel:
+        if key not in self.models:
+            self.models[key] = build_model(self.protocol, same_row(self.protocol, key), self.interp, self.params,
+                                           self.N, cls="iv")
+            self.dists[key] = _distance(self.models[key])
+        return self.models[key]
+
+    def seen_states(self) -> list[str]:
+        """s(t-h) as IVs see it: an HV with its turn light on reads as processing."""
+        return [("processing" if self.cls[k] == "hv" and self.fsm_prev[k] in ("wait", "processing")
+                 else self.fsm_prev[k]) for k in range(self.n)]
+
+    def view(self) -> LaneView:
+        alpha = [self.alpha[k] if self.fsm_prev[k] in ("wait", "processing") else self.beta[k] for k in range(self.n)]
+        return LaneView(self.x, self.beta, alpha, self.seen_states(), self.cls)
+
+    def target_y(self, i: int) -> float:
+        return self.W * self.alpha[i]
+
+    # -- 1. transitions --------------------------------------------------------------------------
+    def transitions(self, step: int) -> None:
+        specs = self.sc.vehicles
+        view = self.view()
+        new = list(self.fsm_prev)
+        for i in range(self.n):
+            if self.fsm_prev[i] != "wait":
+                continue
+            if self.cls[i] == "iv":
+                lt = lemma2_time(self.protocol, self.interp, self.params, self.vx[i])
+                conds = lane_change_conditions(self.protocol, self.interp, self.params, view, self.vx, i, T=lt.T)
+            else:
+                lt = None
+                conds = hv_conditions(self.protocol, self.interp, self.params, self.x, self.vx, self.beta,
+                                      self.alpha[i], i)
+            if all(c.holds for c in conds):
+                new[i] = "processing"
+                sets = safety_sets(view, i)
+                rec: dict[str, Any] = {
+                    "vehicle": i, "cls": self.cls[i], "from": self.beta[i], "to": self.alpha[i], "start_step": step,
+                    "end_step": None, "x": self.x[i],
+                    "conditions": {c.id: None if c.margin is None else float(c.margin) for c in conds}}
+                if lt is not None:
+                    rec.update({"T": float(lt.T), "T_reading": lt.reading, "T_negative": lt.negative,
+                                "lemma2_ds": float(lt.ds), "lemma2_width_hypothesis": lt.hyp_width,
+                                "lemma2_eq16_hypothesis": lt.hyp_eq16, "plus_h_changed": False})
+                self.records.append(rec)
+                self.changes[i] = _LaneChange(step, sets, len(self.records) - 1, sets.plus_h)
+            else:
+                b = self.blocked.setdefault(i, {})
+                for c in conds:
+                    if not c.holds:
+                        b[c.id] = b.get(c.id, 0) + 1
+        for i, s in enumerate(specs):
+            if (self.fsm_prev[i] == "free" and s.target_lane is not None and not self.done[i]
+                    and step >= (s.request_at or 0)):
+                new[i] = "wait"
+                self.alpha[i] = s.target_lane
+        self.fsm = new
+
+    # -- 2./3./4. speeds -------------------------------------------------------------------------
+    def decide(self, step: int, status: list[str], drow: list[float], mrow: list[float]) -> list[Any]:
+        n, h = self.n, self.h
+        u: list[Any] = [None] * n
+        sview = LaneView(self.x, self.beta,
+                         [self.alpha[k] if self.fsm[k] in ("wait", "processing") else self.beta[k] for k in range(n)],
+                         self.seen_states(), self.cls)
+        leader: list[int | None] = [None] * n
+        models: list[HorizonModel | None] = [None] * n
+        objectives: list[Objective | None] = [None] * n
+        keys: list[str | None] = [None] * n
+        for i in range(n):
+            spec = self.sc.vehicles[i]
+            vc = self.params.vehicle(spec.cls)
+            lo = max(0.0, self.vu[i] + float(vc.a_min) * h)
+            hi = min(float(vc.v_max), self.vu[i] + float(vc.a_max) * h)
+            same = [c for c in range(n) if c != i and self.beta[c] == self.beta[i] and self.x[c] > self.x[i]]
+            if self.cls[i] == "hv":
+                self.decide_hv(step, i, same, lo, hi, u, drow, mrow)
+                continue
+            if self.fsm[i] == "processing":
+                self.decide_processing(step, i, u, status, drow, mrow)
+                continue
+            yld = sorted(safety_sets(sview, i).yield_)
+            cand = same + [c for c in yld if c not in same]
+            if not cand:
+                a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
+                u[i] = self.vu[i] if a is None else clamp(self.vu[i] + float(a) * h, lo, hi)
+                status[i] = "front"
+                continue
+            j = min(cand, key=lambda c: (self.x[c], c))
+            behind = [c for c in range(n) if c != i and self.beta[c] == self.beta[i] and self.x[c] < self.x[i]]
+            k = max(behind, key=lambda c: (self.x[c], -c)) if behind else None
+            key = self.protocol.rule_key("multi", "iv", self.cls[j], None if k is None else self.cls[k], self.interp,
+                                         yielding=bool(yld))
+            self.keys_used[i].add(key)
+            leader[i], models[i], keys[i] = j, self.model(key), key
+            desired = self.sc.desired_speed if self.sc.desired_speed is not None else spec.v
+            objectives[i] = Objective("follow", DEFAULT_ALPHA, float(DEFAULT_SPACING), 1.0, float(desired))
+            gap = self.x[j] - self.x[i]
+            d = self.dists[key](self.vx[i], self.vx[j])
+            drow[i], mrow[i] = d, gap - d
+        if any(m is not None for m in models):
+            nb = _Leaders(tuple(leader))
+            _decide_ivs(self.sc, models, objectives, keys, step, self.x, self.vx, u, nb, False, self.params,
+                        self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, float,
+                        self.reference)
+        return u
+
+    def decide_hv(self, step: int, i: int, same: list[int], lo: float, hi: float, u: list[Any], drow: list[float],
+                  mrow: list[float]) -> None:
+        h = self.h
+        j2 = min(same, key=lambda c: (self.x[c], c)) if same else None
+        key = "multi.hv.processing" if self.fsm[i] == "processing" else "multi.hv"
+        followed = [] if j2 is None else [j2]
+        if self.fsm[i] == "processing":
+            j1 = hv_neighbours(self.x, self.beta, self.alpha[i], i).j1
+            if j1 is not None and j1 not in followed:
+                followed.append(j1)
+        self.keys_used[i].add(key)
+        if not followed:
+            a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
+            if a is None:
+                a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], None, None, lo, hi, None, False,
+                                self.params, h)
+            u[i] = clamp(self.vu[i] + float(a) * h, lo, hi)
+            return
+        rule = self.hv_rules[key]
+        ups, worst = [], None
+        for j in followed:
+            gap = self.x[j] - self.x[i]
+            r = rule.max_speed(np.array([self.vu[i]]), np.array([self.vx[j]]), np.array([gap]))[0]
+            ups.append(None if np.isnan(r) else float(r))
+            d = self.hv_dist[key](self.vu[i], self.vx[j])
+            if worst is None or gap - d < worst[0]:
+                worst = (gap - d, d, j)
+        assert worst is not None
+        drow[i], mrow[i] = worst[1], worst[0]
+        jb = worst[2]
+        rule_up = None if any(r is None for r in ups) else min(ups)  # type: ignore[type-var]
+        a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], self.vx[jb], self.x[jb] - self.x[i], lo, hi,
+                        rule_up, False, self.params, h)
+        cmd = clamp(self.vu[i] + float(a) * h, lo, hi)
+        if rule_up is None:
+            u[i] = lo
+            self.tracker.event("hv-rule", step, i, worst[0], f"no speed keeps the HV rule {key}; braking maximally")
+        else:
+            u[i] = max(lo, min(cmd, rule_up))
+
+    def decide_processing(self, step: int, i: int, u: list[Any], status: list[str], drow: list[float],
+                          mrow: list[float]) -> None:
+        ch = self.changes[i]
+        v = self.vu[i]
+        m = self.model_j
+        lo, hi = m.bounds0(v)
+        X, V = self.x, self.vx
+        j = cj_of(self.protocol, self.interp, self.params, X, V, i, ch.sets.plus_i1)
+        cand = set(ch.sets.plus_i2) | set(ch.sets.plus_h)
+        if self.interp.get("cstar") == "intended":
+            own = {self.beta[i], self.alpha[i]}
+            cand |= {c for c in range(self.n) if c != i and self.cls[c] == "iv" and self.fsm[c] == "processing"
+                     and X[i] <= X[c] and (self.alpha[c] in own or self.beta[c] in own)}
+        now_h = frozenset(c for c in range(self.n) if self.cls[c] == "hv" and X[i] <= X[c])
+        if now_h != ch.plus_h_now:
+            self.records[ch.record]["plus_h_changed"] = True
+        l_ = min(cand, key=lambda c: (X[c], c)) if cand else None
+        upper, margins = hi, []
+        if lo > hi:
+            upper = math.nan
+        if j is not None:
+            gap = X[j] - X[i]
+            up = float(largest_first_move(m, np.array([v]), np.array([V[j]]), np.array([gap]))[0]) if lo <= hi \
+                else math.nan
+            upper = min(upper, up) if not math.isnan(up) else math.nan
+            d = self.dist_j(V[i], V[j])
+            margins.append((gap - d, d))
+        if l_ is not None:
+            gap = X[l_] - X[i]
+            up = self.fixed.largest(lo, hi, gap) if lo <= hi and not math.isnan(upper) else math.nan
+            upper = min(upper, up) if not math.isnan(up) else math.nan
+            d = float(self.ds_np(V[i]))
+            margins.append((gap - d, d))
+        if margins:
+            mm = min(margins)
+            mrow[i], drow[i] = mm[0], mm[1]
+        self.keys_used[i].add("lane.mpc15")
+        if math.isnan(upper) or upper < lo:
+            u[i] = fallback_speed(self.fallback, v, m, self.params.iv.a_min)
+            status[i] = f"infeasible:{self.fallback}"
+            self.counts["infeasible"] += 1
+            self.tracker.event("mpc-infeasible", step, i, mrow[i] if margins else -1.0,
+                               f"MPC (15) infeasible (c^j={j}, c^l={l_}); {self.fallback}")
+            return
+        choice = self.sc.iv_choice
+        if self.iv_move is not None:
+            ref = j if j is not None else l_
+            ctx = MoveContext(step, i, "lane.mpc15", v, None if ref is None else V[ref],
+                              None if ref is None else X[ref] - X[i], lo, upper, False)
+            raw = float(self.iv_move(ctx))
+            u[i] = clamp(raw, lo, upper)
+            if u[i] != raw:
+                self.counts["callback_clamped"] += 1
+            status[i] = "callback"
+        elif choice in ("brake", "min-feasible"):
+            u[i], status[i] = lo, choice
+        elif choice == "max-feasible":
+            u[i], status[i] = upper, choice
+        else:
+            spec = self.sc.vehicles[i]
+            desired = float(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
+            u[i], status[i] = clamp(desired, lo, upper), "mpc15"
+
+    # -- 6. monitors -----------------------------------------------------------------------------
+    def occupied(self, i: int) -> set[int]:
+        lo, hi = self.y[i] - CAR_WIDTH / 2, self.y[i] + CAR_WIDTH / 2
+        return {ln for ln in (1, 0, -1) if lo < self.W * ln + self.W / 2 and hi > self.W * ln - self.W / 2}
+
+    def monitors(self, step: int, mrow: list[float], prev_x: list[float] | None,
+                 prev_occ: list[set[int]] | None) -> list[set[int]]:
+        n = self.n
+        occ = [self.occupied(i) for i in range(n)]
+        reading = self.interp.get("safe")
+        L = float(self.params.vehicle_length or 0)
+        thr = float(self.threshold)
+        d_min = float(self.params.d_min)
+        col = [math.inf] * n
+        gapm = [math.inf] * n
+        for i in range(n):
+            for j in range(n):
+                if i == j or self.x[j] < self.x[i] or (self.x[j] == self.x[i] and j > i):
+                    continue  # j is ahead of i (ties: lower index ahead)
+                shared = bool(occ[i] & occ[j])
+                dx = self.x[j] - self.x[i]
+                if shared:
+                    gapm[i] = min(gapm[i], dx - d_min)
+                if reading == "length":
+                    col[i] = min(col[i], _separation(self, i, j, L))
+                elif shared:
+                    col[i] = min(col[i], dx - thr)
+                if shared and prev_x is not None and prev_occ is not None and occ[i] & occ[j] & prev_occ[i] & \
+                        prev_occ[j] and (prev_x[j] - prev_x[i]) * dx < 0:
+                    col[i] = min(col[i], -abs(dx))  # passed through each other in a shared lane
+        for i in range(n):
+            if col[i] < math.inf:
+                bad = col[i] < 0 if self.strict else col[i] <= 0
+                self.tracker.observe("collision", step, i, col[i], bad, "footprints overlap / gap below the safe "
+                                                                         "reading")
+            if gapm[i] < math.inf:
+                self.tracker.observe("min-gap", step, i, gapm[i], gapm[i] < 0, "gap < d_min (shared lane)")
+            if not math.isnan(mrow[i]):
+                self.tracker.observe("invariant", step, i, mrow[i], mrow[i] < -FLOAT_TOL, "gap < rule distance")
+        return occ
+
+    # -- 5. motion -------------------------------------------------------------------------------
+    def move(self, step: int, u: list[Any]) -> None:
+        h = self.h
+        for i in range(self.n):
+            ui = float(u[i])
+            if self.fsm[i] == "processing":
+                omega = steering_rate(self.y[i], self.theta[i], self.target_y(i), h)
+                s = step_unicycle(UnicycleState(self.x[i], self.y[i], self.theta[i]), ui, omega, h)
+                self.vx[i] = (float(s.x) - self.x[i]) / h
+                self.x[i], self.y[i], self.theta[i] = float(s.x), float(s.y), float(s.theta)
+                if abs(self.y[i] - self.target_y(i)) < Y_TOL and abs(self.theta[i]) < THETA_TOL:
+                    self.y[i], self.theta[i] = self.target_y(i), 0.0
+                    self.beta[i] = self.alpha[i]
+                    self.fsm[i] = "free"  # from the next slot on
+                    self.done[i] = True
+                    if i in self.changes:
+                        self.records[self.changes.pop(i).record]["end_step"] = step + 1
+                    else:
+                        for r in reversed(self.records):
+                            if r["vehicle"] == i and r["end_step"] is None:
+                                r["end_step"] = step + 1
+                                break
+            else:
+                self.x[i] = self.x[i] + ui * h
+                self.vx[i] = ui
+            self.vu[i] = ui
+
+    def go(self) -> Trace:
+        t0 = time.perf_counter()
+        sc, n = self.sc, self.n
+        X, V, Y, TH, LN, FSM, D, M, ST = [], [], [], [], [], [], [], [], []
+        prev_x: list[float] | None = None
+        prev_occ: list[set[int]] | None = None
+        for step in range(sc.steps + 1):
+            if step < sc.steps:
+                self.transitions(step)
+            X.append(list(self.x))
+            V.append(list(self.vx))
+            Y.append(list(self.y))
+            TH.append(list(self.theta))
+            LN.append(list(self.beta))
+            FSM.append(list(self.fsm))
+            status = [""] * n
+            drow, mrow = [math.nan] * n, [math.nan] * n
+            u = self.decide(step, status, drow, mrow) if step < sc.steps else None
+            D.append(drow)
+            M.append(mrow)
+            ST.append(status)
+            occ = self.monitors(step, mrow, prev_x, prev_occ)
+            prev_x, prev_occ = list(self.x), occ
+            if u is None:
+                break
+            # the fsm change of a completed lane change takes effect in the next slot
+            self.move(step, u)
+            self.fsm_prev = list(self.fsm)
+        trace = Trace(scenario=sc, times=np.array([float(self.params.h) * s for s in range(sc.steps + 1)]),
+                      x=np.array(X, float), v=np.array(V, float), y=np.array(Y, float), theta=np.array(TH, float),
+                      lane=np.array(LN, dtype=int), fsm=np.array(FSM, dtype=object), distance=np.array(D, float),
+                      margin=np.array(M, float), status=np.array(ST, dtype=object),
+                      violations=self.tracker.violations, exact=False)
+        audit = audit_lane_changes(trace, self.protocol, self.params, self.interp)
+        for chk in audit:
+            if not chk.holds:
+                worst = min(float(m) for m in chk.margins.values() if m is not None)
+                self.tracker.event("lane-change", chk.step, chk.vehicle, worst,
+                                   f"lane change {chk.from_lane}->{chk.to_lane} started while "
+                                   + ", ".join(k for k, m in chk.margins.items() if m is not None and
+                                               (m <= 0 if chk.cls == 'hv' else m < 0)) + " failed")
+        trace.violations = self.tracker.violations
+        trace.meta = {
+            "protocol": self.protocol.id, "protocol_hash": self.protocol.hash(), "interpretation": self.interp.label(),
+            "params": self.params.name, "iv_choice": sc.iv_choice, "engine": "multilane",
+            "rule_keys": [sorted(k) for k in self.keys_used], "min_margin": self.tracker.summary(),
+            "counts": self.counts, "infeasible_reading": self.fallback, "seconds": time.perf_counter() - t0,
+            "float_tolerance": FLOAT_TOL, "solver": "cvxpy" if self.reference else "fast", "steering": STEERING,
+            "lane_changes": self.records,
+            "blocked": {str(k): v for k, v in self.blocked.items()},
+            "still_waiting": [i for i in range(n) if self.fsm[i] == "wait"],
+            "audit": [{"step": c.step, "vehicle": c.vehicle, "cls": c.cls, "holds": c.holds,
+                       "margins": {k: None if m is None else float(m) for k, m in c.margins.items()}} for c in audit],
+            "lemma2_reading": self.interp.get("lemma2.sign"), "velocity_in_trace": "speed along x (dx/h)",
+        }
+        return trace
+
+
+@dataclass(frozen=True)
+class _Leaders:
+    """The followed vehicle of each IV this slot, in the shape ``engine._decide_ivs`` reads (``.leader``)."""
+
+    leader: tuple[int | None, ...]
+
+
+def _corners(x: float, y: float, th: float, L: float) -> tuple[np.ndarray, np.ndarray]:
+    c, s = math.cos(th), math.sin(th)
+    centre = np.array([x - L / 2 * c, y - L / 2 * s])
+    return centre, np.array([[c, s], [-s, c]])
+
+
+def _separation(run: _Run, i: int, j: int, L: float) -> float:
+    """Separating-axis distance of two rotated L x CAR_WIDTH footprints [m]: > 0 separated, <= 0 overlapping."""
+    ci, ai = _corners(run.x[i], run.y[i], run.theta[i], L)
+    cj, aj = _corners(run.x[j], run.y[j], run.theta[j], L)
+    half = np.array([L / 2, CAR_WIDTH / 2])
+    best = -math.inf
+    for axis in (*ai, *aj):
+        ri = float(np.abs(ai @ axis) @ half)
+        rj = float(np.abs(aj @ axis) @ half)
+        best = max(best, abs(float((ci - cj) @ axis)) - ri - rj)
+    return best
+
+
+__all__ = ["CAR_WIDTH", "STEERING", "THETA_MAX", "lane_protocol", "run_multilane", "same_row", "steering_rate"]
