@@ -141,6 +141,16 @@ class HorizonModel:
                           ).min(axis=0)
 
     @functools.cached_property
+    def _py_first(self) -> Callable[..., Any]:
+        return sp.lambdify([claims.u, SYM["vL"], SYM["gap"]], list(self.first_move_margins),
+                           modules=[{"Max": max, "Min": min}, "math"], cse=True)
+
+    def first_move_margin_float(self, u: float, vL: float, gap: float) -> float:
+        """``first_move_margin`` for one vehicle in floats: the same ``first_move_margins`` expressions,
+        compiled jointly (shared subexpressions, Python floats) for the simulator's per-vehicle check [m]."""
+        return float(min(self._py_first(float(u), float(vL), float(gap))))
+
+    @functools.cached_property
     def _coeffs(self) -> tuple[np.ndarray, np.ndarray]:
         c2 = np.array([[p.c2 for p in row] for row in self.pieces])
         c1 = np.array([[p.c1 for p in row] for row in self.pieces])

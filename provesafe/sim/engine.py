@@ -269,7 +269,7 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
         gap = x[j] - x[i]
         if lo <= hi:
             m0 = (model.first_move_margin_exact(lo, v[j], gap) if exact
-                  else float(model.first_move_margin(lo, v[j], gap)))
+                  else model.first_move_margin_float(lo, v[j], gap))
         else:
             m0 = num(-1)
         if lo > hi or m0 < (0 if exact else -FLOAT_TOL):

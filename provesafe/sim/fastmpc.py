@@ -1,6 +1,12 @@
 """The fast path of MPC (5): the same problem as ``certify.mpc.solve_mpc_cvxpy``, solved much faster.
 
-* ``FastMPC.solve_batch``: all IVs of a slot in ONE Clarabel call. The conic matrices of each
+* ``FastMPC.solve_batch`` (default ``method="ipm"``): every feasible problem of a batch in ONE call of
+  the batched interior-point method ``ipm.solve_qcqp`` (the same constraints and objective, from the
+  same template rows as the Clarabel form below); an answer is accepted only if the KKT conditions
+  hold at the plan itself (``ipm_accept``, tolerance ``KKT_TOL``) and the plan passes the re-check
+  in ``claims.horizon_margins``; anything else is re-solved alone by Clarabel (``fallbacks``).
+  ``run_lockstep``/``LockstepSolver`` batch the solves of several simulations run side by side.
+* ``method="clarabel"``: all IVs of a slot in ONE Clarabel call. The conic matrices of each
   (model, objective shape) are built once, directly from the model's piece decomposition (the same
   data the cvxpy reference is built from): variables (u_0..u_{N-1}, t_0..t_{N-1}) with the rotated
   second-order cones u_k^2 <= t_k; a slot's problem is the block-diagonal stack; only the vectors
@@ -18,17 +24,20 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import Any, TypeVar
 
 import clarabel
 import numpy as np
 import scipy.sparse as sparse
+import sympy as sp
 
+from .. import claims
 from ..certify.mpc import (
     RECHECK_TOL,
     SOLVER_TOL,
@@ -36,15 +45,80 @@ from ..certify.mpc import (
     MPCResult,
     MPCState,
     Objective,
+    U,
     recheck_plans,
     rhs_values,
     targets_array,
 )
 from ..certify.status import Outcome, SolveStatus, classify
+from ..vocabulary import SYM
+from .ipm import IPMResult, IPMSettings, QCQPBatch, QCQPStructure, kkt_residuals, solve_qcqp
 
 GRID_POINTS = 257
 GRID_ROUNDS = 5
 EXACT_DEPTH = 40
+
+
+@dataclass(eq=False)
+class CompiledModel:
+    """The claims expressions of one ``HorizonModel`` compiled jointly (``sympy.lambdify`` with common
+    subexpressions shared) for batches of vehicles: the same expressions as the model's own evaluators
+    (``lead_travel_values``, ``c0``, ``first_move_margin``, ``plan_margins``), one call instead of one per
+    expression. Checked against them in tests/sim/test_fastmpc.py."""
+
+    model: HorizonModel
+    _state: Callable[..., Any]
+    _first: Callable[..., Any]
+    _margins: Callable[..., Any]
+
+    @classmethod
+    def build(cls, model: HorizonModel) -> CompiledModel:
+        vL, gap, u = SYM["vL"], SYM["gap"], claims.u
+        mods = [{"Max": np.maximum, "Min": np.minimum}, "numpy"]
+        c0s = [p.c0 for row in model.pieces for p in row]
+        state = sp.lambdify([vL], [*model.lead_travel, *c0s], modules=mods, cse=True)
+        first = sp.lambdify([u, vL, gap], list(model.first_move_margins), modules=mods, cse=True)
+        plan = list(U[: model.horizon])
+        margins = sp.lambdify([*plan, vL, gap], list(model.margins), modules=mods, cse=True)
+        return cls(model, state, first, margins)
+
+    def lead_travel_c0(self, vL: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """LT_k(vL) (M, N) and c0_{k,p}(vL) (M, N, P) [m] for vL of shape (M,)."""
+        N, P = self.model.horizon, self.model.n_pieces
+        out = _stack(self._state(vL), vL.shape)
+        return out[:N].T, out[N:].T.reshape(len(vL), N, P)
+
+    def rhs(self, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """gap + LT_k - c0_{k,p}, shape (M, P, N) (as ``certify.mpc.rhs_values``) [m]."""
+        lt, c0 = self.lead_travel_c0(vL)
+        return np.swapaxes(gap[:, None, None] + lt[:, :, None] - c0, -1, -2)
+
+    def first_margin(self, u: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """min_k margin of "first move u then maximal braking" [m], shape (M,)."""
+        return _stack(self._first(u, vL, gap), u.shape).min(axis=0)
+
+    def plan_margins(self, plans: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """The N horizon margins of plans (M, N) from claims.horizon_margins [m], shape (M, N)."""
+        return _stack(self._margins(*plans.T, vL, gap), vL.shape).T
+
+    def recheck(self, plans: np.ndarray, v: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """``certify.mpc.recheck_plans`` with the jointly compiled margins: worst signed slack per plan."""
+        m = self.model
+        h = float(m.h)
+        lo0 = np.maximum(0.0, v + float(m.a_plan) * h)
+        hi0 = np.minimum(float(m.v_max), v + float(m.a_max) * h)
+        worst = np.minimum(plans[:, 0] - lo0, hi0 - plans[:, 0])
+        worst = np.minimum(worst, plans.min(axis=1))
+        worst = np.minimum(worst, float(m.v_max) - plans.max(axis=1))
+        if m.horizon > 1:
+            dv = np.diff(plans, axis=1)
+            worst = np.minimum(worst, (dv - float(m.a_plan) * h).min(axis=1))
+            worst = np.minimum(worst, (float(m.a_max) * h - dv).min(axis=1))
+        return np.minimum(worst, self.plan_margins(plans, vL, gap).min(axis=1))
+
+
+def _stack(values: Sequence[Any], shape: tuple[int, ...]) -> np.ndarray:
+    return np.stack([np.broadcast_to(np.asarray(a, dtype=float), shape) for a in values])
 
 
 @dataclass(eq=False)
@@ -60,13 +134,20 @@ class _Template:
     n_soc: int
     b_const: np.ndarray
     G: np.ndarray  # q_u = G @ r (objective: sum w_k (S u - r)_k^2 -> q = -2 S' W r)
+    Q: np.ndarray  # the full (symmetric) u-block of P, for the interior-point path
+    A_u: np.ndarray  # the nonnegative-cone rows restricted to u: A_u u + c1 u_k(i) + c2 u_k(i)^2 <= b
+    c1: np.ndarray
+    c2: np.ndarray
+    qidx: np.ndarray
+    compiled: CompiledModel | None = None
 
     def b_many(self, v: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
         """Right-hand sides for M vehicles, shape (M, rows)."""
         m = self.model
         N, P, h = m.horizon, m.n_pieces, float(m.h)
         out = np.repeat(self.b_const[None, :], len(v), axis=0)
-        out[:, : P * N] = rhs_values(m, vL, gap).reshape(len(v), P * N)
+        rhs = rhs_values(m, vL, gap) if self.compiled is None else self.compiled.rhs(vL, gap)
+        out[:, : P * N] = rhs.reshape(len(v), P * N)
         out[:, P * N] = -np.maximum(0.0, v + float(m.a_plan) * h)
         out[:, P * N + 1] = np.minimum(float(m.v_max), v + float(m.a_max) * h)
         return out
@@ -117,8 +198,16 @@ def _template(model: HorizonModel, objective: Objective) -> _Template:
     Pfull = np.zeros((n_vars, n_vars))
     Pfull[:N, :N] = Puu
     G = -2 * S.T @ W if N > 1 else np.zeros((N, 0))
+    dense = np.array(rows[:n_nonneg])
+    c2 = dense[:, N:].sum(axis=1) if has_t else np.zeros(n_nonneg)
+    qidx = np.zeros(n_nonneg, dtype=int)
+    qidx[: P * N] = np.tile(np.arange(N), P)
+    c1 = np.zeros(n_nonneg)
+    c1[: P * N] = [model.pieces[k][p].c1 for p in range(P) for k in range(N)]
+    A_u = dense[:, :N].copy()
+    A_u[np.arange(n_nonneg), qidx] -= c1
     return _Template(model, weights, A, sparse.csc_matrix(np.triu(Pfull)), n_vars, n_nonneg, n_soc,
-                     np.array(b), G)
+                     np.array(b), G, Puu, A_u, c1, c2, qidx)
 
 
 LOOSE_TOL = 1e-8
@@ -142,21 +231,69 @@ class _Batch:
     offsets: tuple[int, ...]
 
 
-class FastMPC:
-    """Batched Clarabel solves of MPC (5); ``solve_batch`` is the per-slot entry point."""
+_Part = tuple[_Template, list[int], np.ndarray, np.ndarray, np.ndarray]
+"""(template, request indices, b rows, q rows, states (v, vL, gap) as a (3, M) array)."""
 
-    def __init__(self, cache_size: int = 64) -> None:
+KKT_TOL = 1e-9
+"""Acceptance of an interior-point answer, checked at the plan itself (``ipm_accept``): every constraint
+g_i(u) <= KKT_TOL (1 + |rhs|_inf) [m, m/s], |grad f + J'z|_inf <= KKT_TOL (1 + |q|_inf) (objective
+scaled to |q|_inf ~ 1), z_i |g_i(u)| <= KKT_TOL for every i, z >= 0."""
+
+
+def ipm_accept(batch: QCQPBatch, sol: IPMResult, tol: float = KKT_TOL) -> np.ndarray:
+    """Per problem: the method converged and the KKT conditions hold at (x, z) to ``tol``."""
+    k = kkt_residuals(batch, sol.x, sol.z)
+    scale_p = 1.0 + np.abs(batch.rhs).max(axis=1)
+    scale_d = 1.0 + np.abs(batch.q).max(axis=1)
+    return (sol.converged & np.isfinite(sol.x).all(axis=1) & (k.primal <= tol * scale_p)
+            & (k.dual <= tol * scale_d) & (k.complementarity <= tol) & (k.dual_sign >= 0))
+
+
+class FastMPC:
+    """Fast solves of MPC (5); ``solve_batch`` is the per-slot entry point. method: ``ipm`` (batched
+    interior point, Clarabel fallback) or ``clarabel`` (one batched Clarabel call)."""
+
+    def __init__(self, cache_size: int = 64, method: str = "ipm", ipm_settings: IPMSettings | None = None) -> None:
+        if method not in ("ipm", "clarabel"):
+            raise ValueError(f"method={method!r}: expected 'ipm' or 'clarabel'")
+        self.method = method
+        self.ipm_settings = ipm_settings or IPMSettings()
         self._templates: dict[tuple[Any, ...], _Template] = {}
+        self._structures: dict[tuple[Any, ...], QCQPStructure] = {}
+        self._compiled: dict[int, CompiledModel] = {}
+        self._ids: dict[int, tuple[HorizonModel, int]] = {}
+        self._numbers: dict[tuple[Any, ...], int] = {}
         self._batches: OrderedDict[tuple[Any, ...], _Batch] = OrderedDict()
         self._cache_size = cache_size
         self.solves = 0
         self.seconds = 0.0
+        self.problems = 0
+        self.fallbacks = 0
+        self.ipm_calls = 0
+        self.ipm_iterations = 0
 
     def template(self, model: HorizonModel, objective: Objective) -> _Template:
-        key = (id(model), objective.shape_key())
+        key = (self._canonical(model), objective.shape_key())
         if key not in self._templates:
-            self._templates[key] = _template(model, objective)
+            t = _template(model, objective)
+            t.compiled = self.compiled(model)
+            self._templates[key] = t
         return self._templates[key]
+
+    def _canonical(self, model: HorizonModel) -> int:
+        """A small id shared by all models with equal ``model.key`` (the same compiled problem; two
+        threads may build equal models at once)."""
+        hit = self._ids.get(id(model))
+        if hit is None or hit[0] is not model:
+            number = self._numbers.setdefault(model.key, len(self._numbers))
+            hit = self._ids[id(model)] = (model, number)
+        return hit[1]
+
+    def compiled(self, model: HorizonModel) -> CompiledModel:
+        number = self._canonical(model)
+        if number not in self._compiled:
+            self._compiled[number] = CompiledModel.build(model)
+        return self._compiled[number]
 
     def _batch(self, templates: tuple[_Template, ...], q: np.ndarray, b: np.ndarray,
                tol: float = SOLVER_TOL) -> _Batch:
@@ -182,13 +319,39 @@ class FastMPC:
         return batch
 
     def solve_batch(self, requests: Sequence[tuple[HorizonModel, Objective, MPCState]]) -> list[MPCResult]:
-        """Solve MPC (5) for every (model, objective, state); one Clarabel call for the feasible ones."""
+        """Solve MPC (5) for every (model, objective, state) of the batch.
+
+        method ``ipm``: one batched interior-point call (``ipm.solve_qcqp``) for every feasible
+        problem of the same shape, each answer accepted only if it passes ``ipm_accept`` (KKT at the
+        plan itself) and the re-substitution into ``claims.horizon_margins``; every other problem is
+        solved alone by Clarabel (counted in ``fallbacks``). method ``clarabel``: one Clarabel call.
+        """
         start = time.perf_counter()
         results: list[MPCResult | None] = [None] * len(requests)
-        groups: dict[tuple[int, tuple[Any, ...]], list[int]] = {}
+        parts = self._prepare(requests, results)
+        if parts:
+            if self.method == "ipm":
+                self._solve_ipm(parts, results)
+            else:
+                self._solve_parts(parts, results, allow_split=True)
+        elapsed = time.perf_counter() - start
+        self.seconds += elapsed
+        self.problems += len(requests)
+        out = []
+        for r in results:
+            assert r is not None
+            r.seconds = elapsed / max(len(requests), 1)
+            out.append(r)
+        return out
+
+    def _prepare(self, requests: Sequence[tuple[HorizonModel, Objective, MPCState]],
+                 results: list[MPCResult | None]) -> list[_Part]:
+        """Group the requests by (model, objective shape); decide infeasibility by the exact criterion
+        (monotone models: MPC (5) is feasible iff maximal braking is); build b and q of the others."""
+        groups: dict[tuple[Any, ...], list[int]] = {}
         for i, (model, obj, _st) in enumerate(requests):
-            groups.setdefault((id(model), (obj.kind, *obj.shape_key())), []).append(i)
-        parts: list[tuple[_Template, list[int], np.ndarray, np.ndarray, np.ndarray]] = []
+            groups.setdefault((self._canonical(model), obj.kind, *obj.shape_key()), []).append(i)
+        parts: list[_Part] = []
         for idx in groups.values():
             model, obj, _ = requests[idx[0]]
             v = np.array([requests[i][2].v for i in idx])
@@ -199,7 +362,7 @@ class FastMPC:
             hi0 = np.minimum(float(model.v_max), v + float(model.a_max) * h)
             ok = lo0 <= hi0
             if model.monotone:
-                ok &= model.first_move_margin(lo0, vL, gap) >= 0
+                ok &= self.compiled(model).first_margin(lo0, vL, gap) >= 0
             for j, i in enumerate(idx):
                 if not ok[j]:
                     raw = "empty-speed-range" if lo0[j] > hi0[j] else "braking-plan-infeasible"
@@ -216,18 +379,62 @@ class FastMPC:
             targets = targets_array(model, obj.kind, vL[sel], gap[sel], vd, d, rate)
             parts.append((t, keep, t.b_many(v[sel], vL[sel], gap[sel]), t.q_many(targets),
                           np.stack([v[sel], vL[sel], gap[sel]])))
-        if parts:
-            self._solve_parts(parts, results, allow_split=True)
-        elapsed = time.perf_counter() - start
-        self.seconds += elapsed
-        out = []
-        for r in results:
-            assert r is not None
-            r.seconds = elapsed / max(len(requests), 1)
-            out.append(r)
-        return out
+        return parts
 
-    def _solve_parts(self, parts: list[tuple[_Template, list[int], np.ndarray, np.ndarray, np.ndarray]],
+    def _solve_ipm(self, parts: list[_Part], results: list[MPCResult | None]) -> None:
+        by_shape: dict[tuple[int, int], list[_Part]] = {}
+        for part in parts:
+            by_shape.setdefault((part[0].model.horizon, part[0].n_nonneg), []).append(part)
+        fallback: list[_Part] = []
+        for group in by_shape.values():
+            fallback += self._ipm_group(group, results)
+        for part in fallback:
+            self.fallbacks += 1
+            self._solve_parts([part], results, allow_split=False)
+
+    def _ipm_group(self, group: list[_Part], results: list[MPCResult | None]) -> list[_Part]:
+        """One ``solve_qcqp`` call for parts of one shape; returns the problems left for Clarabel."""
+        t0 = group[0][0]
+        N, m = t0.model.horizon, t0.n_nonneg
+        counts = [len(keep) for _, keep, *_ in group]
+        rep = lambda arr, j: np.repeat(arr[None], counts[j], axis=0)  # noqa: E731
+        Q = np.concatenate([rep(t.Q, j) for j, (t, *_) in enumerate(group)])
+        q = np.concatenate([qm[:, :N] for _, _, _, qm, _ in group])
+        scale = 1.0 + np.abs(q).max(axis=1)  # the optimiser is invariant under positive scaling
+        structure = self._structure(t0)
+        batch = QCQPBatch(structure, Q / scale[:, None, None], q / scale[:, None],
+                          np.concatenate([rep(t.c1, j) for j, (t, *_) in enumerate(group)]),
+                          np.concatenate([rep(t.c2, j) for j, (t, *_) in enumerate(group)]),
+                          np.concatenate([bm[:, :m] for _, _, bm, _, _ in group]))
+        v = np.concatenate([st[0] for *_, st in group])
+        off = t0.model.n_pieces * N  # rows P N and P N + 1: -u_0 <= -lo0 and u_0 <= hi0 (``_template``)
+        lo0, hi0 = -batch.rhs[:, off], batch.rhs[:, off + 1]
+        x0 = np.repeat(np.clip(v, lo0, hi0)[:, None], N, axis=1)
+        sol = solve_qcqp(batch, x0, self.ipm_settings)
+        self.ipm_calls += 1
+        self.ipm_iterations += int(sol.iterations.sum())
+        accept = ipm_accept(batch, sol)
+        left: list[_Part] = []
+        pos = 0
+        status = classify("Solved", "ipm")
+        for t, keep, bm, qm, st in group:
+            plans = sol.x[pos: pos + len(keep)]
+            worst = self.compiled(t.model).recheck(plans, st[0], st[1], st[2])
+            for j, i in enumerate(keep):
+                if accept[pos + j] and worst[j] >= -RECHECK_TOL:
+                    results[i] = MPCResult(status, plans[j].copy(), float(plans[j, 0]), float(worst[j]))
+                else:
+                    left.append((t, [i], bm[j: j + 1], qm[j: j + 1], st[:, j: j + 1]))
+            pos += len(keep)
+        return left
+
+    def _structure(self, t: _Template) -> QCQPStructure:
+        key = (t.A_u.shape, t.A_u.tobytes(), t.qidx.tobytes())
+        if key not in self._structures:
+            self._structures[key] = QCQPStructure.build(t.A_u, t.qidx)
+        return self._structures[key]
+
+    def _solve_parts(self, parts: list[_Part],
                      results: list[MPCResult | None], *, allow_split: bool) -> None:
         templates = tuple(t for t, keep, *_ in parts for _ in keep)
         b = np.concatenate([bm.reshape(-1) for _, _, bm, _, _ in parts])
@@ -242,7 +449,7 @@ class FastMPC:
             self.solves += 1
             status = classify(sol.status, f"clarabel@{LOOSE_TOL:g}")
         x = np.asarray(sol.x, dtype=float)
-        retry: list[tuple[_Template, list[int], np.ndarray, np.ndarray, np.ndarray]] = []
+        retry: list[_Part] = []
         pos = 0
         for t, keep, bm, qm, st in parts:
             N = t.model.horizon
@@ -265,6 +472,101 @@ class FastMPC:
             allow_split = False
         for part in retry:
             self._solve_parts([part], results, allow_split=False)
+
+
+# --- lockstep batching of several simulations ---------------------------------------------------
+class LockstepSolver:
+    """A ``FastMPC`` shared by simulations running in threads (``run_lockstep``): each thread's
+    ``solve_batch`` waits until every live participant has submitted its slot's requests (or
+    finished), then ONE inner ``solve_batch`` covers them all. Requests are concatenated in
+    participant order, so the composition of every joint batch, hence every result, is deterministic."""
+
+    def __init__(self, inner: FastMPC, participants: int) -> None:
+        self.inner = inner
+        self._alive = participants
+        self._cv = threading.Condition()
+        self._pending: dict[int, Sequence[tuple[HorizonModel, Objective, MPCState]]] = {}
+        self._results: dict[int, list[MPCResult]] = {}
+        self._error: BaseException | None = None
+        self._round = 0
+        self._local = threading.local()
+        self.rounds = 0
+
+    @property
+    def seconds(self) -> float:
+        return self.inner.seconds
+
+    def join(self, participant: int) -> None:
+        """Bind the calling thread to participant number *participant*."""
+        self._local.index = participant
+
+    def solve_batch(self, requests: Sequence[tuple[HorizonModel, Objective, MPCState]]) -> list[MPCResult]:
+        me = self._local.index
+        with self._cv:
+            self._pending[me] = requests
+            my_round = self._round
+            self._maybe_solve()
+            while self._round == my_round and self._error is None:
+                self._cv.wait()
+            if self._error is not None:
+                raise RuntimeError("lockstep solve failed in another participant") from self._error
+            return self._results.pop(me)
+
+    def leave(self) -> None:
+        """The calling participant has finished its simulation."""
+        with self._cv:
+            self._alive -= 1
+            self._maybe_solve()
+
+    def _maybe_solve(self) -> None:
+        if not self._pending or len(self._pending) < self._alive:
+            return
+        order = sorted(self._pending)
+        flat = [r for k in order for r in self._pending[k]]
+        try:
+            out = self.inner.solve_batch(flat)
+        except BaseException as exc:  # propagate to every waiting participant
+            self._error = exc
+            self._cv.notify_all()
+            raise
+        pos = 0
+        for k in order:
+            n = len(self._pending[k])
+            self._results[k] = out[pos: pos + n]
+            pos += n
+        self._pending.clear()
+        self._round += 1
+        self.rounds += 1
+        self._cv.notify_all()
+
+
+T = TypeVar("T")
+
+
+def run_lockstep(jobs: Sequence[Callable[[LockstepSolver], T]], inner: FastMPC | None = None) -> list[T]:
+    """Run jobs (each ``job(solver) -> result``, e.g. one simulation with ``solver=solver``) in threads
+    whose MPC solves are batched together by one ``LockstepSolver``; results in job order."""
+    solver = LockstepSolver(inner or FastMPC(), len(jobs))
+    results: list[Any] = [None] * len(jobs)
+    errors: list[BaseException] = []
+
+    def work(k: int) -> None:
+        solver.join(k)
+        try:
+            results[k] = jobs[k](solver)
+        except BaseException as exc:
+            errors.append(exc)
+        finally:
+            solver.leave()
+
+    threads = [threading.Thread(target=work, args=(k,), name=f"lockstep-{k}") for k in range(len(jobs))]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    if errors:
+        raise errors[0]
+    return results
 
 
 # --- solver-free first moves ---------------------------------------------------------------------
@@ -363,4 +665,15 @@ def largest_first_move_exact(model: HorizonModel, v: Fraction, vL: Fraction, gap
     return largest_true_exact(ok, lo, hi)
 
 
-__all__ = ["FastMPC", "largest_first_move", "largest_first_move_exact", "largest_true", "largest_true_exact"]
+__all__ = [
+    "KKT_TOL",
+    "CompiledModel",
+    "FastMPC",
+    "LockstepSolver",
+    "ipm_accept",
+    "largest_first_move",
+    "largest_first_move_exact",
+    "largest_true",
+    "largest_true_exact",
+    "run_lockstep",
+]

@@ -8,14 +8,18 @@ steady-state flow q = 3600 * mean speed / mean spacing [vehicles/hour], with the
 result records whether every intra-platoon gap is within 0.1 m of 2.5 m).
 
 Fig. 5 (Section IV): six vehicles on lanes 1, 0, -1 at 10 m/s and 17 m spacing; the first vehicle
-of lane 1 targets lane 0, that of lane 0 targets lane 1, that of lane -1 targets lane 0.
+of lane 1 targets lane 0, that of lane 0 targets lane 1, that of lane -1 targets lane 0 (layout and the
+choice of HVs / IVs: ``FIG5_LAYOUT``). ``run_named(name, ...)`` runs ``fig4`` or ``fig5`` and returns a
+``ScenarioResult`` (summary paragraph, figures, JSON-ready data) -- the form the report consumes.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -106,39 +110,157 @@ def throughput(trace: Trace, spacing: float = 2.5) -> tuple[float, float, float,
 
 
 def fig4(protocol: Protocol, params: Params, interp: Interpretation | None = None, *, short: bool = False,
-         shares: Sequence[float] | None = None, reference: bool = False) -> list[ThroughputPoint]:
+         shares: Sequence[float] | None = None, reference: bool = False,
+         lockstep: bool = True) -> list[ThroughputPoint]:
     """The Fig. 4 sweep (IV share 0..100 % in 10 % steps, 12 vehicles, 1000 slots = 10 s);
-    short: 4 vehicles, 400 slots, shares 0, 50, 100 %."""
+    short: 4 vehicles, 400 slots, shares 0, 50, 100 %. lockstep (fast path): the shares run side by side
+    with their MPC solves batched together (``fastmpc.run_lockstep``; every problem is still solved on its
+    own, so the traces are those of one-by-one runs up to rounding); ``seconds`` is then each run's wall time."""
     from . import run
+    from .fastmpc import run_lockstep
 
     if shares is None:
         shares = [0.0, 0.5, 1.0] if short else [k / 10 for k in range(11)]
     n, steps = (4, 400) if short else (12, 1000)
+    scenarios = [fig4_scenario(share, n=n, steps=steps) for share in shares]
+    if reference or not lockstep:
+        traces = [run(sc, protocol, params, interp, reference=reference) for sc in scenarios]
+    else:
+        for sc in scenarios:  # compile the MPC models once, before the threads start
+            run(replace(sc, steps=0), protocol, params, interp)
+        traces = run_lockstep([functools.partial(_run_with, sc, protocol, params, interp) for sc in scenarios])
     out = []
-    for share in shares:
-        sc = fig4_scenario(share, n=n, steps=steps)
-        tr = run(sc, protocol, params, interp, reference=reference)
+    for share, sc, tr in zip(shares, scenarios, traces, strict=True):
         q, s, v, formed = throughput(tr, float(sc.platoon_spacing or Fraction(5, 2)))
         out.append(ThroughputPoint(share, q, s, v, formed, float(tr.meta["seconds"])))
     return out
 
 
-def fig5_scenario(*, steps: int = 600) -> Scenario:
-    """Fig. 5: six vehicles, lanes 1/0/-1, 10 m/s, 17 m spacing; target lanes of Section IV.
+def _run_with(sc: Scenario, protocol: Protocol, params: Params, interp: Interpretation | None, solver: Any) -> Trace:
+    from . import run
 
-    The paper's figure (triangles HVs, squares IVs) is not in the source; from the text, the first
-    vehicle of lane 0 is an HV (the HV rule governs it) and the first vehicles of lanes 1 and -1 are
-    IVs (the lane-change protocol governs them); the second vehicle of each lane is taken of the
-    other class. The lane-0 leader starts 17 m behind the others and is faster (it passes them).
-    """
+    return run(sc, protocol, params, interp, solver=solver)
+
+
+FIG5_HV_ACCEL = Fraction(4)
+"""Fig. 5: the lane-0 HV accelerates with 4 m/s^2 for 2.5 s (to 20 m/s, then holds) to pass the others [m/s^2]."""
+FIG5_HV_REQUEST = 450
+"""Fig. 5: the slot at which the lane-0 HV switches its turn light on (lane-change request to lane 1)."""
+FIG5_LAYOUT = (
+    "Vehicles (index: class, lane, x [m], target): 0: IV, lane 1, 34, -> 0; 1: IV, lane 1, 17; "
+    "2: HV, lane 0, 17, -> 1 (turn light on at slot 450); 3: IV, lane 0, 0; 4: IV, lane -1, 17, -> 0; "
+    "5: IV, lane -1, 0. All at 10 m/s, 17 m apart in each lane; the HV accelerates with 4 m/s^2 for 2.5 s "
+    "to 20 m/s and holds it, so that it passes the first vehicles of lanes 1 and -1 (Section IV: 'wait until "
+    "the first vehicle in lane 0 passes them'). Only the lane-0 leader is an HV: with the literal sets any HV "
+    "behind an IV within v_max T + d_s(v_max, a_min) of it (58 m for the literal T, 163 m for T = -v/a_min) "
+    "blocks condition (iv) for good, so a second HV at 17 m would make the lane changes the paper shows "
+    "impossible.")
+
+
+def fig5_scenario(*, steps: int = 800, hv_request: int = FIG5_HV_REQUEST) -> Scenario:
+    """Fig. 5 (Section IV): six vehicles on lanes 1 / 0 / -1 at 10 m/s, 17 m apart; the first vehicle of lane 1
+    targets lane 0, that of lane 0 (an HV) lane 1, that of lane -1 lane 0. The paper does not say which vehicles
+    are HVs; the layout chosen and why is ``FIG5_LAYOUT``. steps: slots of h (800 = 8 s)."""
     v = Fraction(10)
     vehicles = (
         VehicleSpec("iv", Fraction(34), v, lane=1, target_lane=0, request_at=0),
-        VehicleSpec("hv", Fraction(17), v, lane=1),
-        VehicleSpec("hv", Fraction(17), v, lane=0, target_lane=1, request_at=0),
+        VehicleSpec("iv", Fraction(17), v, lane=1),
+        VehicleSpec("hv", Fraction(17), v, lane=0, target_lane=1, request_at=hv_request),
         VehicleSpec("iv", Fraction(0), v, lane=0),
-        VehicleSpec("iv", Fraction(34), v, lane=-1, target_lane=0, request_at=0),
-        VehicleSpec("hv", Fraction(17), v, lane=-1),
+        VehicleSpec("iv", Fraction(17), v, lane=-1, target_lane=0, request_at=0),
+        VehicleSpec("iv", Fraction(0), v, lane=-1),
     )
-    return Scenario("fig5", vehicles, steps, hv_actions={2: (Segment(Fraction(2), 200),)}, iv_choice="optimal",
-                    objective="follow")
+    return Scenario("fig5", vehicles, steps,
+                    hv_actions={2: (Segment(FIG5_HV_ACCEL, 250), Segment(Fraction(0), 10**6))},
+                    iv_choice="optimal", objective="follow", desired_speed=v)
+
+
+FIG5_STEPS = {"short": 640, "full": 800}
+"""Fig. 5 run lengths [slots]: the short (CI) form ends after the HV's lane change completes (slot 628 with the
+paper's parameters); the full form runs 8 s."""
+
+
+@dataclass
+class ScenarioResult:
+    """What ``run_named`` returns: a one-paragraph ``summary``, the ``figures`` written ((path, caption)), and
+    the data (``to_dict()``: JSON-ready)."""
+
+    name: str
+    summary: str
+    figures: list[tuple[str, str]]
+    data: dict[str, Any]
+    trace: Trace | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "summary": self.summary,
+                "figures": [{"path": p, "caption": c} for p, c in self.figures], **self.data}
+
+
+def run_named(name: str, protocol: Protocol, params: Params, interp: Interpretation | None = None, *,
+              short: bool = False, out_dir: str | Path | None = None) -> ScenarioResult:
+    """Run the named Section IV scenario ``fig4`` or ``fig5``; with *out_dir*, write its figures there."""
+    from ..errors import UnknownName
+
+    out = None if out_dir is None else Path(out_dir)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    if name == "fig4":
+        return _run_fig4(protocol, params, interp, short, out)
+    if name == "fig5":
+        return _run_fig5(protocol, params, interp, short, out)
+    raise UnknownName(f"{name!r} is not a named Section IV scenario", field="scenario", value=name,
+                      hint="Use fig4 or fig5.")
+
+
+def _run_fig4(protocol: Protocol, params: Params, interp: Interpretation | None, short: bool,
+              out: Path | None) -> ScenarioResult:
+    from .plots import plot_fig4
+
+    points = fig4(protocol, params, interp, short=short)
+    figures = []
+    if out is not None:
+        path = plot_fig4(points, out / "fig4-throughput.png")
+        figures.append((str(path), "Fig. 4: throughput [veh/h] against the IV share (3600 v / mean spacing)"))
+    hv_only = points[0].throughput
+    best = max(points, key=lambda p: p.throughput)
+    text = (f"Fig. 4 ({'short' if short else 'full'} sweep, {len(points)} IV shares): throughput "
+            f"{hv_only:.0f} veh/h with HVs only, highest {best.throughput:.0f} veh/h at {100 * best.share:.0f} % IVs; "
+            f"platoons formed at 2.5 m in {sum(p.formed for p in points)} of {len(points)} runs. Throughput is "
+            "3600 x mean speed / mean spacing at the last step.")
+    data = {"throughput_definition": "3600 * mean speed / mean spacing at the last step",
+            "throughput": [{"share": p.share, "throughput": p.throughput, "spacing": p.spacing, "speed": p.speed,
+                            "formed": p.formed} for p in points]}
+    return ScenarioResult("fig4", text, figures, data)
+
+
+def _run_fig5(protocol: Protocol, params: Params, interp: Interpretation | None, short: bool,
+              out: Path | None) -> ScenarioResult:
+    from . import run
+    from .plots import plot_fig5, plot_lane_strip
+
+    sc = fig5_scenario(steps=FIG5_STEPS["short" if short else "full"])
+    trace = run(sc, protocol, params, interp)
+    figures = []
+    if out is not None:
+        p1 = plot_fig5(trace, out / "fig5-snapshots.png")
+        p2 = plot_lane_strip(trace, out / "fig5-lanes.png")
+        figures += [(str(p1), "Fig. 5: snapshots (triangles HVs, squares IVs; colour = FSM state)"),
+                    (str(p2), "Fig. 5: lane position against x over the run")]
+    changes = trace.meta["lane_changes"]
+    props = sorted({v.property for v in trace.violations})
+    parts = [f"vehicle {c['vehicle']} ({c['cls'].upper()}) {c['from']}->{c['to']} at "
+             f"{c['start_step'] * float(params.h):.2f} s" + ("" if c["end_step"] is None else
+                                                            f" (done {c['end_step'] * float(params.h):.2f} s)")
+             for c in changes]
+    waiting = trace.meta["still_waiting"]
+    T = [c["T"] for c in changes if "T" in c]
+    text = (f"Fig. 5 ({'short' if short else 'full'}, {sc.steps} slots; float run): lane changes "
+            f"{'; '.join(parts) if parts else 'none'}."
+            + (f" Still waiting at the end: {waiting} (blocked: {trace.meta['blocked']})." if waiting else "")
+            + f" Violations: {', '.join(props) if props else 'none'}."
+            + (f" Condition (iv) used T = {min(T):.3g} s (lemma2.sign={trace.meta['lemma2_reading']})." if T else "")
+            + " " + FIG5_LAYOUT)
+    data = {"layout": FIG5_LAYOUT, "lane_changes": changes, "still_waiting": waiting,
+            "blocked": trace.meta["blocked"], "violations": props, "min_margin": trace.meta["min_margin"],
+            "audit": trace.meta["audit"], "steering": trace.meta["steering"], "steps": sc.steps}
+    return ScenarioResult("fig5", text, figures, data, trace)

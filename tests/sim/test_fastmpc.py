@@ -14,7 +14,9 @@ from provesafe.certify.status import Outcome, classify
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
 from provesafe.protocols import get_protocol
-from provesafe.sim.fastmpc import FastMPC, largest_first_move, largest_first_move_exact
+from provesafe.sim import run
+from provesafe.sim.fastmpc import FastMPC, IPMSettings, largest_first_move, largest_first_move_exact, run_lockstep
+from provesafe.sim.scenarios import fig4_scenario
 
 PROTOCOL = get_protocol("lmk")
 PARAMS = load_params("paper")
@@ -30,14 +32,13 @@ states = st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80), st.samp
                    st.sampled_from(["follow", "join", "split"]), st.floats(0, 42), st.sampled_from(["raw", "floor"]))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(states)
 def test_fast_path_first_move_equals_cvxpy(case):
-    """On random states the batched Clarabel path and cvxpy agree on status and first move.
+    """On random states the batched interior-point path and cvxpy agree on status and first move.
 
-    Tolerance 1e-5 m/s: at degenerate optima (v = 0, zero objective, solver gap tolerance 1e-10) the two
-    interior-point answers differ by up to ~5e-6; elsewhere they agree to ~1e-9. A fast solve that ended
-    AlmostSolved is retried at tolerance 1e-8 and is then only accurate to ~2e-5 (compared at 1e-4)."""
+    The interior-point answer passes a KKT check at 1e-9 (residuals ~1e-12); the cvxpy/Clarabel
+    reference (gap tolerance 1e-10) is itself off by up to ~1e-7 m/s at some optima, hence 1e-6."""
     v, vL, gap, key, kind, vd, reading = case
     m = model(key, reading)
     obj = Objective(kind, desired_speed=vd)
@@ -48,8 +49,72 @@ def test_fast_path_first_move_equals_cvxpy(case):
         return  # inaccurate answers are never compared
     assert ref.status.outcome == fast.status.outcome
     if ref.feasible:
-        loose = fast.status.solver != "clarabel"  # retried at Clarabel's default tolerance 1e-8
-        assert abs(ref.first - fast.first) < (1e-4 if loose else 1e-5)
+        assert abs(ref.first - fast.first) < 1e-6
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80), st.sampled_from(KEYS),
+                          st.sampled_from(["follow", "join", "split"])), min_size=2, max_size=6))
+def test_answer_does_not_depend_on_the_batch(cases):
+    """A problem solved in a batch gets the plan it gets alone (up to rounding, 1e-12)."""
+    reqs = [(model(key), Objective(kind, desired_speed=10.0), MPCState(v, vL, gap)) for v, vL, gap, key, kind in cases]
+    together = SOLVER.solve_batch(reqs)
+    for req, res in zip(reqs, together, strict=True):
+        alone = SOLVER.solve_batch([req])[0]
+        assert alone.status.outcome == res.status.outcome
+        if res.feasible:
+            assert np.allclose(alone.plan, res.plan, rtol=0, atol=1e-12)
+
+
+def test_ipm_failures_fall_back_to_clarabel():
+    """An interior-point run that does not converge is re-solved by Clarabel and counted."""
+    solver = FastMPC(ipm_settings=IPMSettings(max_iter=2))
+    m = model("single.iv.follower-iv")
+    reqs = [(m, Objective("join"), MPCState(5.0, 5.0, 5.0)), (m, Objective("follow", desired_speed=8.0),
+                                                              MPCState(5.0, 4.0, 9.0))]
+    out = solver.solve_batch(reqs)
+    assert 2 == solver.fallbacks
+    assert ["clarabel", "clarabel"] == [r.status.solver for r in out]
+    for (_m, obj, state), r in zip(reqs, out, strict=True):
+        assert abs(solve_mpc_cvxpy(m, obj, state).first - r.first) < 1e-6
+
+
+def test_compiled_evaluators_equal_the_model_evaluators():
+    """The jointly compiled claims expressions give the model's own values."""
+    rng = np.random.default_rng(7)
+    for key in KEYS[:2]:
+        for reading in ("raw", "floor"):
+            m = model(key, reading)
+            c = SOLVER.compiled(m)
+            vL, gap, u = rng.uniform(0, 40, 30), rng.uniform(-5, 80, 30), rng.uniform(0, 40, 30)
+            plans = rng.uniform(0, 40, (30, m.horizon))
+            lt, c0 = c.lead_travel_c0(vL)
+            assert np.allclose(m.lead_travel_values(vL), lt, atol=1e-12)
+            assert np.allclose(m.c0(vL), c0, atol=1e-12)
+            assert np.allclose(m.first_move_margin(u, vL, gap), c.first_margin(u, vL, gap), atol=1e-9)
+            assert np.allclose(m.plan_margins(plans, vL, gap), c.plan_margins(plans, vL, gap), atol=1e-9)
+            assert np.allclose(m.first_move_margin(u, vL, gap),
+                               [m.first_move_margin_float(*a) for a in zip(u, vL, gap, strict=True)], atol=1e-9)
+
+
+def test_fig4_trajectories_equal_the_cvxpy_reference():
+    """A shortened Fig. 4 run (100 % IVs, 6 vehicles, 30 slots): positions within 1e-6 m of the reference."""
+    sc = fig4_scenario(1.0, n=6, steps=30)
+    fast = run(sc, PROTOCOL, PARAMS, solver=FastMPC())
+    ref = run(sc, PROTOCOL, PARAMS, reference=True)
+    assert 0 == fast.meta["counts"]["unknown"]
+    assert float(np.abs(fast.x - ref.x).max()) <= 1e-6
+
+
+def test_lockstep_runs_equal_one_by_one_runs():
+    """Shares run in lockstep (batched solves) give the traces of separate runs (up to rounding)."""
+    scenarios = [fig4_scenario(s, n=5, steps=20) for s in (0.0, 0.6, 1.0)]
+    alone = [run(sc, PROTOCOL, PARAMS, solver=FastMPC()) for sc in scenarios]
+    inner = FastMPC()
+    together = run_lockstep([lambda sv, sc=sc: run(sc, PROTOCOL, PARAMS, solver=sv) for sc in scenarios], inner)
+    for a, b in zip(alone, together, strict=True):
+        assert np.allclose(a.x, b.x, rtol=0, atol=1e-9)
+    assert inner.problems == sum(t.meta["counts"]["solves"] for t in together)
 
 
 @settings(max_examples=40, deadline=None)
