@@ -1,0 +1,345 @@
+"""Cells of a box and the adaptive decision of a problem over them.
+
+A cell is a closed box with exact rational bounds; its ``path`` (the root-grid index and the list
+of splits) lets a checker rebuild its bounds and confirm that the cells tile the box.
+
+Deciding a cell (``decide``):
+1. vectorised float interval bounds of every margin, case-split per cell (``bounds``): a cell whose
+   lower bound is >= 0 for every margin is ``certified``; a cell on which some constraint fails
+   everywhere is ``vacuous`` (no admissible state);
+2. the margins still open get an exact rational lower bound (``exact.lower_bound``: monotone
+   corners, exact intervals); all >= 0: ``certified``;
+3. exact evaluation at the corners, the centre, the exact minimising corner and a float minimiser
+   (a suggestion only): an admissible point with an exact margin < 0 makes the cell ``refuted``;
+4. otherwise the cell is split (at a clip threshold inside it, else at the midpoint of its widest
+   side) until the depth limit, then it is ``unknown``.
+Refuted cells are split too (to ``refine`` levels) so the refuted volume shrinks around the
+counterexamples.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..compile import exact_function, numpy_function
+from . import exact
+from .bounds import UNDECIDED, case_nodes, decision_expr, margin_bounds
+from .interval import Interval, fraction_enclosure
+from .margins import Problem
+
+ExactCell = tuple[tuple[Fraction, Fraction], ...]
+CERTIFIED, REFUTED, UNKNOWN, VACUOUS = "certified", "refuted", "unknown", "vacuous"
+
+
+@dataclass
+class Cell:
+    """One leaf cell: exact bounds, its path in the split tree, and its decision."""
+
+    bounds: ExactCell
+    root: tuple[int, ...]
+    splits: tuple[tuple[int, Fraction, int], ...] = ()
+    status: str = UNKNOWN
+    lower: float | None = None
+    method: str = ""
+    point: tuple[Fraction, ...] | None = None
+    margin_at_point: Fraction | None = None
+    worst_label: str | None = None
+
+    @property
+    def depth(self) -> int:
+        return len(self.splits)
+
+    def volume(self) -> Fraction:
+        out = Fraction(1)
+        for lo, hi in self.bounds:
+            out *= hi - lo
+        return out
+
+    def split(self, dim: int, at: Fraction) -> tuple[Cell, Cell]:
+        lo, hi = self.bounds[dim]
+        left = tuple((lo, at) if i == dim else b for i, b in enumerate(self.bounds))
+        right = tuple((at, hi) if i == dim else b for i, b in enumerate(self.bounds))
+        return (Cell(left, self.root, (*self.splits, (dim, at, 0))),
+                Cell(right, self.root, (*self.splits, (dim, at, 1))))
+
+
+def uniform_edges(lo: Fraction, hi: Fraction, n: int) -> list[Fraction]:
+    return [lo + (hi - lo) * Fraction(k, n) for k in range(n + 1)]
+
+
+def linear_threshold(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction] | None:
+    """(dimension, t) when the decision expression is c (x - t) in one cell variable x, rational c, t."""
+    free = [s for s in d.free_symbols if s.name in names]  # type: ignore[attr-defined]
+    if len(free) != 1 or len(d.free_symbols) != 1:
+        return None
+    x = free[0]
+    if not d.is_polynomial(x):
+        return None
+    poly = sp.Poly(d, x)
+    if poly.degree() != 1:
+        return None
+    c1, c0 = poly.all_coeffs()
+    if not (c1.is_Rational and c0.is_Rational):
+        return None
+    t = -c0 / c1
+    return list(names).index(x.name), Fraction(int(t.p), int(t.q))  # type: ignore[attr-defined]
+
+
+def clip_thresholds(problem: Problem) -> list[set[Fraction]]:
+    """Per cell variable, the points where a one-variable clip of some margin changes branch."""
+    out: list[set[Fraction]] = [set() for _ in problem.names]
+    for m in problem.margins.values():
+        for node in case_nodes(m):
+            found = linear_threshold(decision_expr(node), problem.names)
+            if found is not None:
+                out[found[0]].add(found[1])
+    return out
+
+
+def root_edges(problem: Problem, counts: Sequence[int]) -> list[list[Fraction]]:
+    """Root-grid edges per dimension: a uniform grid plus every clip threshold inside the box, so
+    that on each root cell every one-variable clip has a fixed branch."""
+    edges = []
+    for (lo, hi), n, ts in zip(problem.box, counts, clip_thresholds(problem), strict=True):
+        pts = set(uniform_edges(lo, hi, n)) | {t for t in ts if lo < t < hi}
+        edges.append(sorted(pts))
+    return edges
+
+
+def root_grid(edges: Sequence[Sequence[Fraction]]) -> list[Cell]:
+    """The product grid of the given edges (exact bounds)."""
+    out = []
+    for idx in itertools.product(*(range(len(e) - 1) for e in edges)):
+        out.append(Cell(tuple((edges[d][i], edges[d][i + 1]) for d, i in enumerate(idx)), tuple(idx)))
+    return out
+
+
+def enclosure(cells: Sequence[Cell], names: Sequence[str]) -> dict[str, Interval]:
+    """Float intervals enclosing the exact cell bounds (outward rounded)."""
+    n, d = len(cells), len(names)
+    lo = np.empty((n, d))
+    hi = np.empty((n, d))
+    cache: dict[Fraction, tuple[float, float]] = {}
+    for i, c in enumerate(cells):
+        for j, (a, b) in enumerate(c.bounds):
+            ea = cache.get(a) or cache.setdefault(a, fraction_enclosure(a))
+            eb = cache.get(b) or cache.setdefault(b, fraction_enclosure(b))
+            lo[i, j] = ea[0]
+            hi[i, j] = eb[1]
+    return {name: Interval(lo[:, j], hi[:, j]) for j, name in enumerate(names)}
+
+
+@dataclass
+class Decision:
+    """The outcome of one problem over its box."""
+
+    cells: list[Cell]
+    edges: list[list[Fraction]] = field(default_factory=list)
+    counterexamples: list[dict[str, Any]] = field(default_factory=list)
+    worst: tuple[Fraction, tuple[Fraction, ...], str] | None = None
+    unsupported: list[str] = field(default_factory=list)
+    truncated: bool = False
+
+
+def _corners(cell: ExactCell) -> list[tuple[Fraction, ...]]:
+    return list(itertools.product(*cell))
+
+
+def _centre(cell: ExactCell) -> tuple[Fraction, ...]:
+    return tuple((lo + hi) / 2 for lo, hi in cell)
+
+
+def _float_minimiser(fn: Any, cell: ExactCell) -> tuple[Fraction, ...] | None:
+    """A float guess of the minimiser of *fn* over *cell* (grid search, then L-BFGS-B): a suggestion."""
+    try:
+        axes = [np.linspace(float(lo), float(hi), 5) for lo, hi in cell]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        vals = np.asarray(fn(*mesh), dtype=float) * np.ones(mesh[0].shape)
+        k = np.unravel_index(int(np.nanargmin(vals)), vals.shape)
+        x0 = np.array([axes[d][k[d]] for d in range(len(cell))])
+        from scipy.optimize import minimize
+
+        res = minimize(lambda x: float(fn(*x)), x0, method="L-BFGS-B",
+                       bounds=[(float(lo), float(hi)) for lo, hi in cell], options={"maxiter": 40})
+        x = res.x if np.all(np.isfinite(res.x)) else x0
+    except Exception:  # a suggestion only: any failure just means no extra candidate
+        return None
+    return tuple(min(max(Fraction(float(xi)), lo), hi) for xi, (lo, hi) in zip(x, cell, strict=True))
+
+
+def _split_choice(problem: Problem, cell: Cell, open_exprs: list[sp.Expr]) -> tuple[int, Fraction]:
+    """Split at an exact clip threshold inside the cell when there is one, else bisect the widest side."""
+    names = problem.names
+    for e in open_exprs:
+        for node in case_nodes(e):
+            found = linear_threshold(decision_expr(node), names)
+            if found is None:
+                continue
+            dim, t = found
+            lo, hi = cell.bounds[dim]
+            if lo < t < hi:
+                return dim, t
+    widths = [(hi - lo) / (bhi - blo) if bhi > blo else Fraction(0)
+              for (lo, hi), (blo, bhi) in zip(cell.bounds, problem.box, strict=True)]
+    dim = max(range(len(widths)), key=lambda i: widths[i])
+    lo, hi = cell.bounds[dim]
+    return dim, (lo + hi) / 2
+
+
+class _Exact:
+    """Exact evaluators of a problem's margins and constraints (cached per problem)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        names = list(problem.names)
+        self.margins = {k: exact_function(m, names) for k, m in problem.margins.items()}
+        self.constraints = [exact_function(c, names) for c in problem.constraints]
+        self.floats = {k: numpy_function(m, names) for k, m in problem.margins.items()}
+        self._pieces: dict[sp.Expr, Any] = {}
+
+    def admissible(self, point: tuple[Fraction, ...]) -> bool:
+        return all(_rational(c(*point)) >= 0 for c in self.constraints)
+
+    def piece(self, expr: sp.Expr, point: tuple[Fraction, ...]) -> Fraction:
+        fn = self._pieces.get(expr)
+        if fn is None:
+            fn = self._pieces[expr] = exact_function(expr, list(self.problem.names))
+        return _rational(fn(*point))
+
+    def margin(self, label: str, point: tuple[Fraction, ...]) -> Fraction:
+        return _rational(self.margins[label](*point))
+
+
+def _rational(x: Any) -> Fraction:
+    if isinstance(x, Fraction):
+        return x
+    if isinstance(x, int):
+        return Fraction(x)
+    if isinstance(x, sp.Rational):
+        return Fraction(int(x.p), int(x.q))
+    raise exact.ExactUnsupported(f"value {x} is not rational")
+
+
+def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
+           max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None) -> Decision:
+    """Decide *problem* over its box (see the module docstring)."""
+    refine = depth if refine is None else refine
+    ex = _Exact(problem)
+    names = problem.names
+    labels = list(problem.margins)
+    edges = [list(e) for e in edges] if edges is not None else root_edges(problem, counts)
+    work = root_grid(edges)
+    out = Decision(cells=[], edges=edges)
+    total = len(work)
+    while work:
+        env = enclosure(work, names)
+        from .bounds import constraint_upper
+
+        vacuous = constraint_upper(problem.constraints, env)
+        mb = {k: margin_bounds(problem.margins[k], env) for k in labels}
+        nxt: list[Cell] = []
+        for i, cell in enumerate(work):
+            if vacuous[i]:
+                cell.status, cell.method = VACUOUS, "a constraint fails on the whole cell"
+                out.cells.append(cell)
+                continue
+            lows = {k: float(mb[k].lo[i]) for k in labels}
+            open_labels = [k for k in labels if not lows[k] >= 0]
+            method = "float-interval"
+            open_exprs: list[sp.Expr] = []
+            candidates: list[tuple[Fraction, ...]] = []
+            still_open = []
+            pieces: dict[str, sp.Expr] = {}
+            for k in open_labels:
+                try:
+                    e = exact.exact_case(problem.margins[k], names, cell.bounds)
+                    b = exact.lower_bound(e, names, cell.bounds)
+                except exact.ExactUnsupported as exc:
+                    out.unsupported.append(str(exc))
+                    still_open.append(k)
+                    open_exprs.append(e)
+                    continue
+                if b.lo >= 0:
+                    method = "exact-bound"
+                    lows[k] = max(lows[k], _down_float(b.lo))
+                    if (b.point is not None and (out.worst is None or b.lo < out.worst[0])
+                            and ex.admissible(b.point)):
+                        out.worst = (b.lo, b.point, k)  # the exact minimum of the piece, attained at a corner
+                    continue
+                if b.point is not None:
+                    candidates.append(b.point)
+                still_open.append(k)
+                open_exprs.append(e)
+                pieces[k] = e
+            cell.lower = min(lows.values()) if lows else None
+            if not still_open:
+                cell.status, cell.method = CERTIFIED, method
+                out.cells.append(cell)
+                continue
+            # exact search for a counterexample
+            pts = [*candidates, *_corners(cell.bounds), _centre(cell.bounds)]
+            if cell.depth >= depth:
+                for k in still_open:
+                    guess = _float_minimiser(ex.floats[k], cell.bounds)
+                    if guess is not None:
+                        pts.append(guess)
+            found = _search(ex, still_open, pts, out, pieces)
+            if found is not None:
+                cell.status, cell.method = REFUTED, "exact counterexample"
+                cell.point, cell.margin_at_point, cell.worst_label = found
+            can_split = cell.depth < (refine if found is not None else depth) and total < max_cells
+            if can_split:
+                dim, at = _split_choice(problem, cell, open_exprs)
+                nxt.extend(cell.split(dim, at))
+                total += 1
+                continue
+            if found is None:
+                cell.status, cell.method = UNKNOWN, (
+                    "depth limit reached" if cell.depth >= depth else "cell budget exhausted")
+                if cell.depth < depth:
+                    out.truncated = True
+            out.cells.append(cell)
+        work = nxt
+    return out
+
+
+def _down_float(x: Fraction) -> float:
+    return fraction_enclosure(x)[0]
+
+
+def _search(ex: _Exact, labels: list[str], points: list[tuple[Fraction, ...]], out: Decision,
+            pieces: dict[str, sp.Expr]) -> tuple[tuple[Fraction, ...], Fraction, str] | None:
+    """The admissible point with the least exact margin < 0 among *points*, if any.
+
+    pieces: the margins simplified on the cell (equal to them on the cell, cheaper to evaluate);
+    every counterexample is replayed on the original claim afterwards.
+    """
+    best: tuple[tuple[Fraction, ...], Fraction, str] | None = None
+    seen = set()
+    for p in points:
+        if p in seen:
+            continue
+        seen.add(p)
+        try:
+            if not ex.admissible(p):
+                continue
+            for k in labels:
+                m = ex.piece(pieces[k], p) if k in pieces else ex.margin(k, p)
+                if out.worst is None or m < out.worst[0]:
+                    out.worst = (m, p, k)
+                if m < 0 and (best is None or m < best[1]):
+                    best = (p, m, k)
+        except exact.ExactUnsupported:
+            continue
+    return best
+
+
+def undecided_nodes(expr: sp.Expr, pattern: tuple[int, ...]) -> list[sp.Expr]:
+    return [n for n, d in zip(case_nodes(expr), pattern, strict=True) if d == UNDECIDED]

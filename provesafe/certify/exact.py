@@ -1,0 +1,201 @@
+"""Exact rational interval arithmetic (``fractions.Fraction``), independent of the float code.
+
+Used for the few cells the vectorised float bounds leave open, and by the certificate checker.
+``bound(expr, cell)`` is the natural interval extension of the sympy tree over a cell of exact
+rational bounds; ``lower_bound(expr, names, cell)`` sharpens it for polynomial pieces: a variable
+whose partial derivative has a fixed sign on the cell is moved to the end where the polynomial is
+smallest, one variable after the other (the minimum of a polynomial monotone in every variable is
+a corner, which is then evaluated exactly); a variable in which the piece is concave takes its
+minimum at one of its ends (both are bounded).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+import sympy as sp
+
+ExactBox = Sequence[tuple[Fraction, Fraction]]
+
+
+class ExactUnsupported(Exception):
+    """A node exact interval arithmetic does not bound."""
+
+
+@dataclass(frozen=True)
+class FI:
+    """A closed interval with exact rational ends."""
+
+    lo: Fraction
+    hi: Fraction
+
+    def __add__(self, o: FI) -> FI:
+        return FI(self.lo + o.lo, self.hi + o.hi)
+
+    def __mul__(self, o: FI) -> FI:
+        p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
+        return FI(min(p), max(p))
+
+    def power(self, n: int) -> FI:
+        if n == 0:
+            return FI(Fraction(1), Fraction(1))
+        if n % 2 == 1:
+            return FI(self.lo ** n, self.hi ** n)
+        a, b = abs(self.lo), abs(self.hi)
+        lo = Fraction(0) if self.lo <= 0 <= self.hi else min(a, b)
+        return FI(lo ** n, max(a, b) ** n)
+
+
+def bound(expr: sp.Expr, env: Mapping[str, FI]) -> FI:
+    """The natural interval extension of *expr* with exact rational arithmetic."""
+    e = expr
+    if isinstance(e, sp.Symbol):
+        return env[e.name]
+    if isinstance(e, sp.Rational):
+        c = Fraction(int(e.p), int(e.q))
+        return FI(c, c)
+    if isinstance(e, sp.Add):
+        out = bound(e.args[0], env)
+        for a in e.args[1:]:
+            out = out + bound(a, env)
+        return out
+    if isinstance(e, sp.Mul):
+        out = bound(e.args[0], env)
+        for a in e.args[1:]:
+            out = out * bound(a, env)
+        return out
+    if isinstance(e, sp.Pow) and isinstance(e.exp, sp.Integer) and int(e.exp) >= 0:
+        return bound(e.base, env).power(int(e.exp))
+    if isinstance(e, (sp.Max, sp.Min)):
+        parts = [bound(a, env) for a in e.args]
+        if isinstance(e, sp.Max):
+            return FI(max(p.lo for p in parts), max(p.hi for p in parts))
+        return FI(min(p.lo for p in parts), min(p.hi for p in parts))
+    if isinstance(e, sp.Abs):
+        x = bound(e.args[0], env)
+        a, b = abs(x.lo), abs(x.hi)
+        return FI(Fraction(0) if x.lo <= 0 <= x.hi else min(a, b), max(a, b))
+    raise ExactUnsupported(f"no exact interval rule for {type(e).__name__}: {e}")
+
+
+def _bound2(expr: sp.Expr, env: Mapping[str, FI]) -> FI:
+    """The tightest of the natural extensions of the expanded, nested (Horner) and factored forms."""
+    from .bounds import factor_form, horner_form
+
+    out = bound(expr, env)
+    for form in (horner_form(expr), factor_form(expr)):
+        if form is not expr:
+            b = bound(form, env)
+            out = FI(max(out.lo, b.lo), min(out.hi, b.hi))
+    return out
+
+
+def env_of(names: Sequence[str], cell: ExactBox) -> dict[str, FI]:
+    return {n: FI(lo, hi) for n, (lo, hi) in zip(names, cell, strict=True)}
+
+
+@functools.lru_cache(maxsize=4096)
+def _gradient(expr: sp.Expr, names: tuple[str, ...]) -> tuple[sp.Expr, ...] | None:
+    syms = [sp.Symbol(n, real=True) for n in names]
+    by_name = {s.name: s for s in expr.free_symbols}  # type: ignore[attr-defined]
+    actual = [by_name.get(n, s) for n, s in zip(names, syms, strict=True)]
+    if expr.has(sp.Max, sp.Min, sp.Abs) or not expr.is_polynomial(*actual):
+        return None
+    return tuple(sp.expand(sp.diff(expr, s)) for s in actual)
+
+
+@dataclass(frozen=True)
+class ExactBound:
+    """A rigorous lower bound of an expression over a cell; ``point``: where it is attained when
+    the bound is the exact minimum (a corner of a monotone polynomial piece)."""
+
+    lo: Fraction
+    point: tuple[Fraction, ...] | None
+    method: str
+
+
+@functools.lru_cache(maxsize=4096)
+def _curvature(expr: sp.Expr, names: tuple[str, ...]) -> tuple[sp.Expr, ...] | None:
+    if _gradient(expr, names) is None:
+        return None
+    by_name = {s.name: s for s in expr.free_symbols}  # type: ignore[attr-defined]
+    return tuple(sp.expand(sp.diff(expr, by_name[n], 2)) if n in by_name else sp.Integer(0) for n in names)
+
+
+def _monotone(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI]) -> dict[str, FI]:
+    grad = _gradient(expr, names)
+    fixed = dict(env)
+    if grad is None:
+        return fixed
+    for _ in range(len(names)):
+        changed = False
+        for n, g in zip(names, grad, strict=True):
+            iv = fixed[n]
+            if iv.lo == iv.hi:
+                continue
+            gb = _bound2(g, fixed) if g != 0 else FI(Fraction(0), Fraction(0))
+            if gb.lo >= 0:
+                fixed[n], changed = FI(iv.lo, iv.lo), True
+            elif gb.hi <= 0:
+                fixed[n], changed = FI(iv.hi, iv.hi), True
+        if not changed:
+            break
+    return fixed
+
+
+def _lower(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI], depth: int) -> tuple[Fraction, dict[str, FI]]:
+    fixed = _monotone(expr, names, env)
+    best = _bound2(expr, fixed).lo
+    if depth <= 0 or all(fixed[n].lo == fixed[n].hi for n in names):
+        return best, fixed
+    curv = _curvature(expr, names) or ()
+    for n, c in zip(names, curv, strict=False):
+        iv = fixed[n]
+        if iv.lo == iv.hi or bound(c, fixed).hi > 0:
+            continue
+        lows = []
+        for end in (iv.lo, iv.hi):
+            sub = dict(fixed)
+            sub[n] = FI(end, end)
+            lows.append(_lower(expr, names, sub, depth - 1)[0])
+        best = max(best, min(lows))
+    return best, fixed
+
+
+def lower_bound(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> ExactBound:
+    """A rigorous exact lower bound of *expr* over *cell* (see the module docstring)."""
+    names = tuple(names)
+    if isinstance(expr, sp.Max):  # min of a max >= max of the mins
+        parts = [lower_bound(a, names, cell) for a in expr.args]
+        best = max(parts, key=lambda b: b.lo)
+        return ExactBound(best.lo, None, "max-of-pieces")
+    env = env_of(names, cell)
+    if _gradient(expr, names) is None:
+        return ExactBound(bound(expr, env).lo, None, "interval")
+    lo, fixed = _lower(expr, names, env, 2)
+    if all(fixed[n].lo == fixed[n].hi for n in names):
+        return ExactBound(lo, tuple(fixed[n].lo for n in names), "monotone-corner")
+    return ExactBound(lo, None, "monotone-concave")
+
+
+def exact_pattern(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> tuple[int, ...]:
+    """The case decisions of *expr*'s Max/Min/Abs nodes on *cell*, in exact arithmetic
+    (0 / 1: the decision expression is >= 0 / <= 0 on the whole cell, 2: undecided)."""
+    from .bounds import UNDECIDED, case_nodes, decision_expr
+
+    env = env_of(names, cell)
+    out = []
+    for node in case_nodes(expr):
+        d = bound(decision_expr(node), env)
+        out.append(0 if d.lo >= 0 else 1 if d.hi <= 0 else UNDECIDED)
+    return tuple(out)
+
+
+def exact_case(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> sp.Expr:
+    """*expr* simplified on *cell*: every node whose case is decided exactly replaced by its branch."""
+    from .bounds import case_expr
+
+    return case_expr(expr, exact_pattern(expr, names, cell))

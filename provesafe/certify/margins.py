@@ -1,0 +1,228 @@
+"""Claims of ``provesafe.claims`` turned into certification problems over boxes of states.
+
+A ``Problem`` is one claim for one rule-table row, one leader class and one interpretation reading,
+with concrete parameters: the cell variables and their box, the margins as expressions in the cell
+variables (each must be >= 0), the admissibility constraints, and the map back to the claim's
+variables for exact replay of a counterexample.
+
+The gap is eliminated symbolically: each margin must be affine in ``gap`` with coefficient +1
+(checked), every hypothesis on ``gap`` must be a lower bound ``c gap + rest >= 0`` with c > 0, so the
+worst admissible gap is the largest of these lower bounds G and the margin over the cell is
+``m(gap = G) = max_i m(gap = lb_i)``; each branch is expanded so that the distance terms of the
+hypothesis and of the margin cancel exactly (no interval dependency problem between them).
+
+Claims (paper): ``braking-feasible`` (Theorem 1's proof idea, MPC (5)), ``recursive-feasibility``
+(the induction step of Theorems 1-2: any feasible first move u, any admissible leader speed w;
+cell variables v, vL and p, q in [0, 1] placing u and w in their admissible ranges
+u = u_lo + p (u_hi - u_lo) with u_lo = max(0, v + a h), u_hi = min(v_max, v + a_max h), and w
+likewise with a_L, so every point of a cell is an admissible state), ``prediction-sound`` (MPC
+(5)'s leader prediction is a lower bound of the real leader travel, per leader class).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import sympy as sp
+
+from .. import claims as C
+from ..interpretations import Interpretation, readings
+from ..params import Params
+from ..protocol import Protocol
+from ..vocabulary import SYM
+
+CLAIMS = ("braking-feasible", "recursive-feasibility", "prediction-sound")
+RULE_KEYS = ("single.iv.follower-iv", "single.iv.follower-hv", "single.hv", "multi.iv.leader-hv")
+LEADERS = ("a_i", "a_h")
+HV_RULES = ("single.hv", "multi.hv", "multi.hv.processing")
+
+p_sym = sp.Symbol("p", real=True)
+"""Where the first move u lies in its admissible range [max(0, v + a h), min(v_max, v + a_max h)]: 0..1."""
+q_sym = sp.Symbol("q", real=True)
+"""Where the leader speed w lies in [max(0, vL + a_L h), min(v_max, vL + a_max h)]: 0..1."""
+
+
+def _q(x: Fraction) -> sp.Rational:
+    return sp.Rational(x.numerator, x.denominator)
+
+
+class NotReducible(Exception):
+    """The claim does not have the shape the certifier needs (reason in the message)."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One certification problem (see the module docstring). Margins are [m]."""
+
+    claim: str
+    rule_key: str
+    leader: str | None
+    interpretation: Interpretation
+    names: tuple[str, ...]
+    box: tuple[tuple[Fraction, Fraction], ...]
+    margins: Mapping[str, sp.Expr]
+    constraints: tuple[sp.Expr, ...]
+    state: Mapping[str, sp.Expr]
+    replay: C.Claim
+    statement: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def id(self) -> str:
+        leader = f"/{self.leader}-leader" if self.leader else ""
+        return f"{self.claim}/{self.rule_key}{leader}"
+
+    def fingerprint(self) -> str:
+        """Identical problems (same margins, constraints and box) share one computation."""
+        text = repr((self.names, [(str(a), str(b)) for a, b in self.box],
+                     sorted((k, sp.srepr(m)) for k, m in self.margins.items()),
+                     [sp.srepr(c) for c in self.constraints]))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def vehicle_class(rule_key: str) -> str:
+    """The class ('iv' or 'hv') of the vehicle the rule row is for."""
+    return "hv" if rule_key in HV_RULES else "iv"
+
+
+def gap_bounds(claim: C.Claim) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """(lower bounds of gap from the hypotheses, the constraints without gap)."""
+    g = SYM["gap"]
+    lows: list[sp.Expr] = []
+    rest: list[sp.Expr] = []
+    for b in claim.constraints:
+        e = sp.expand(b.expr)
+        if not e.has(g):
+            rest.append(e)
+            continue
+        coeff = sp.expand(sp.diff(e, g))
+        if not (coeff.is_Rational and coeff > 0) or sp.expand(e - coeff * g).has(g):
+            raise NotReducible(f"constraint {b.label!r} is not of the form c*gap + rest >= 0 with c > 0")
+        lows.append(sp.expand(-(e - coeff * g) / coeff))
+    return lows, rest
+
+
+def at_worst_gap(claim: C.Claim) -> tuple[dict[str, sp.Expr], sp.Expr | None, list[sp.Expr]]:
+    """Margins at the worst admissible gap, the worst gap G, and the gap-free constraints."""
+    g = SYM["gap"]
+    lows, rest = gap_bounds(claim)
+    out: dict[str, sp.Expr] = {}
+    for label, m in claim.margins.items():
+        if not m.has(g):
+            out[label] = m
+            continue
+        if sp.expand(sp.diff(m, g)) != 1:
+            raise NotReducible(f"margin {label} is not affine in gap with coefficient +1")
+        if not lows:
+            raise NotReducible("the claim puts no lower bound on gap")
+        branches = [sp.expand(m.xreplace({g: lb})) for lb in lows]
+        out[label] = branches[0] if len(branches) == 1 else sp.Max(*branches)
+    worst = None if not lows else (lows[0] if len(lows) == 1 else sp.Max(*lows))
+    return out, worst, rest
+
+
+def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: str, interp: Interpretation,
+                  leader: str | None = None, box: Mapping[str, tuple[Fraction, Fraction]] | None = None) -> Problem:
+    """The certification problem of *claim_id* for one rule row / leader class / reading."""
+    cls = vehicle_class(rule_key)
+    subs = params.subs(cls)
+    vmax = params.vehicle(cls).v_max
+    values = params.values(cls)
+    v, vL = SYM["v"], SYM["vL"]
+    if claim_id == "braking-feasible":
+        claim = C.braking_feasible(protocol, rule_key, interp, params.horizon).substituted(subs)
+        names: tuple[str, ...] = ("v", "vL")
+        default_box = [(Fraction(0), vmax), (Fraction(0), vmax)]
+        state_extra: dict[str, sp.Expr] = {"v": v, "vL": vL}
+        to_cell: dict[sp.Symbol, sp.Expr] = {}
+    elif claim_id == "recursive-feasibility":
+        if leader is None:
+            raise ValueError("recursive-feasibility needs a leader class")
+        claim = C.step_invariance(protocol, rule_key, interp, leader_brake=leader).substituted(subs)
+        a = _q(values[protocol.rule(rule_key).a])
+        aL = _q(values[leader])
+        h, amax, vm = _q(values["h"]), _q(values["a_max"]), _q(vmax)
+        names = ("v", "vL", "p", "q")
+        unit = (Fraction(0), Fraction(1))
+        default_box = [(Fraction(0), vmax), (Fraction(0), vmax), unit, unit]
+        u_lo, u_hi = sp.Max(0, v + a * h), sp.Min(vm, v + amax * h)
+        w_lo, w_hi = sp.Max(0, vL + aL * h), sp.Min(vm, vL + amax * h)
+        u_of = u_lo + p_sym * (u_hi - u_lo)
+        w_of = w_lo + q_sym * (w_hi - w_lo)
+        to_cell = {C.u: u_of, C.w: w_of}
+        state_extra = {"v": v, "vL": vL, "u": u_of, "w": w_of}
+    elif claim_id == "prediction-sound":
+        if leader is None:
+            raise ValueError("prediction-sound needs a leader class")
+        claim = C.prediction_soundness(protocol, rule_key, interp, params.horizon,
+                                       leader_brake=leader).substituted(subs)
+        names = ("vL",)
+        default_box = [(Fraction(0), vmax)]
+        state_extra = {"vL": vL}
+        to_cell = {}
+    else:
+        raise ValueError(f"unknown claim {claim_id!r}")
+    if to_cell:
+        claim = C.Claim(claim.id, claim.statement, claim.variables,
+                        tuple(C.Bound(b.expr.xreplace(to_cell), b.label, b.strict) for b in claim.constraints),
+                        {k: m.xreplace(to_cell) for k, m in claim.margins.items()},
+                        None if claim.gap_hypothesis is None else claim.gap_hypothesis.xreplace(to_cell),
+                        claim.source, claim.depends_on, list(claim.notes))
+    margins, worst_gap, rest = at_worst_gap(claim)
+    state = dict(state_extra)
+    if worst_gap is not None:
+        state["gap"] = worst_gap
+    chosen = list(default_box)
+    if box:
+        for name, (lo, hi) in box.items():
+            if name not in names:
+                continue
+            chosen[names.index(name)] = (Fraction(lo), Fraction(hi))
+    replay = C.braking_feasible(protocol, rule_key, interp, params.horizon) if claim_id == "braking-feasible" else (
+        C.step_invariance(protocol, rule_key, interp, leader_brake=leader or "a_i")
+        if claim_id == "recursive-feasibility" else
+        C.prediction_soundness(protocol, rule_key, interp, params.horizon, leader_brake=leader or "a_i"))
+    return Problem(claim_id, rule_key, leader, interp, names, tuple(chosen), margins, tuple(rest), state,
+                   replay.substituted(subs), claim.statement, tuple(claim.notes))
+
+
+def claim_dependencies(protocol: Protocol, params: Params, claim_id: str, rule_key: str) -> tuple[str, ...]:
+    """The ambiguities the claim depends on (``Claim.depends_on``)."""
+    interp = Interpretation()
+    if claim_id == "braking-feasible":
+        c = C.braking_feasible(protocol, rule_key, interp, params.horizon)
+    elif claim_id == "recursive-feasibility":
+        c = C.step_invariance(protocol, rule_key, interp, leader_brake="a_i")
+    else:
+        c = C.prediction_soundness(protocol, rule_key, interp, params.horizon, leader_brake="a_i")
+    return c.depends_on
+
+
+def leaders_for(claim_id: str) -> Sequence[str | None]:
+    return (None,) if claim_id == "braking-feasible" else LEADERS
+
+
+def enumerate_problems(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
+                       claims: Sequence[str] | None = None, rule_keys: Sequence[str] | None = None,
+                       box: Mapping[str, tuple[Fraction, Fraction]] | None = None) -> list[Problem]:
+    """Every problem for the claims, rule rows, leader classes and readings asked for.
+
+    interpretation: the one reading to use (its choices, defaults elsewhere); ``None``: every
+    reading of every ambiguity the claim depends on.
+    """
+    out = []
+    for claim_id in claims or CLAIMS:
+        if claim_id not in CLAIMS:
+            raise ValueError(f"unknown claim {claim_id!r}")
+        for key in rule_keys or RULE_KEYS:
+            if key not in protocol.rules:
+                continue
+            deps = claim_dependencies(protocol, params, claim_id, key)
+            chosen = readings(deps) if interpretation is None else [interpretation.restricted(deps)]
+            for reading in chosen:
+                for leader in leaders_for(claim_id):
+                    out.append(build_problem(protocol, params, claim_id, key, reading, leader, box))
+    return out

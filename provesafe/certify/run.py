@@ -1,0 +1,220 @@
+"""The certify engine: decide the claims over boxes of states, cell by cell (see ``cells``).
+
+``certify(protocol, params)`` returns an ``EngineResult`` (engine ``certify``) with one
+``ObligationResult`` per (claim, rule-table row, leader class, interpretation reading): verdict
+``certified`` (every admissible cell certified), ``refuted`` (an exact counterexample, replayed on
+the claim in exact rational arithmetic) or ``unknown``; the evidence holds counts and volume
+fractions of the cells, the worst exact margin found, the counterexamples, the solver cross-check
+and the time. Problems that are identical for several readings are decided once.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from ..compile import exact_function
+from ..interpretations import Interpretation
+from ..params import Params, fstr
+from ..protocol import Protocol
+from ..verdict import EngineResult, ObligationResult, Verdict
+from .cells import CERTIFIED, REFUTED, UNKNOWN, VACUOUS, Cell, decide
+from .margins import NotReducible, Problem, enumerate_problems
+
+DEFAULT_CELLS = 32
+DEFAULT_DEPTH = 8
+MAX_COUNTEREXAMPLES = 5
+
+Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list[Any]]
+
+
+@dataclass
+class Outcome:
+    """What deciding one problem gave (before it is reported once per reading)."""
+
+    problem: Problem
+    cells: list[Cell]
+    counts: dict[str, int]
+    volume: dict[str, Fraction]
+    counterexamples: list[dict[str, Any]]
+    worst: dict[str, Any] | None
+    seconds: float
+    notes: list[str] = field(default_factory=list)
+    crosscheck: dict[str, Any] = field(default_factory=dict)
+    edges: list[list[Fraction]] = field(default_factory=list)
+
+    @property
+    def verdict(self) -> Verdict:
+        if self.counterexamples:
+            return Verdict.REFUTED
+        if self.counts[UNKNOWN] == 0 and self.counts[REFUTED] == 0 and self.counts[CERTIFIED] + self.counts[VACUOUS]:
+            return Verdict.CERTIFIED
+        return Verdict.UNKNOWN
+
+
+def root_counts(problem: Problem, cells: int) -> list[int]:
+    """Root grid per dimension: *cells* along each speed axis, 2 along each action-placement axis."""
+    return [cells if n in ("v", "vL") else 2 for n in problem.names]
+
+
+def replay(problem: Problem, point: tuple[Fraction, ...], label: str) -> dict[str, Any] | None:
+    """The claim's full state at a cell point, re-checked on the original claim in exact arithmetic.
+
+    Returns the counterexample record, or None when the replay does not confirm it.
+    """
+    names = list(problem.names)
+    state: dict[str, Fraction] = {}
+    for var, expr in problem.state.items():
+        val = exact_function(expr, names)(*point)
+        if not isinstance(val, Fraction):
+            return None
+        state[var] = val
+    claim = problem.replay
+    vnames = [s.name for s in claim.variables]  # type: ignore[attr-defined]
+    args = [state[n] for n in vnames]
+    for b in claim.constraints:
+        val = exact_function(b.expr, vnames)(*args)
+        if not isinstance(val, Fraction) or val < 0 or (b.strict and val == 0):
+            return None
+    margin = exact_function(claim.margins[label], vnames)(*args)
+    if not isinstance(margin, Fraction) or margin >= 0:
+        return None
+    return {"state": {k: fstr(v) for k, v in state.items()},
+            "state_float": {k: float(v) for k, v in state.items()},
+            "margin": label, "value": fstr(margin), "value_float": float(margin),
+            "replayed": "exact rational replay on the claim: every constraint holds and the margin is < 0"}
+
+
+def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH, refine: int = 0) -> Outcome:
+    """Decide one problem over its box."""
+    t0 = time.perf_counter()
+    d = decide(problem, root_counts(problem, cells), depth, refine=refine)
+    counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
+    volume = {s: Fraction(0) for s in counts}
+    for c in d.cells:
+        counts[c.status] += 1
+        volume[c.status] += c.volume()
+    total = sum(volume.values()) or Fraction(1)
+    fractions = {k: v / total for k, v in volume.items()}
+    cexs: list[dict[str, Any]] = []
+    for c in sorted((c for c in d.cells if c.point is not None), key=lambda c: c.margin_at_point or 0):
+        assert c.point is not None and c.worst_label is not None
+        rec = replay(problem, c.point, c.worst_label)
+        if rec is not None:
+            cexs.append(rec)
+        if len(cexs) >= MAX_COUNTEREXAMPLES:
+            break
+    worst = None
+    if d.worst is not None:
+        value, point, label = d.worst
+        state = {var: exact_function(e, list(problem.names))(*point) for var, e in problem.state.items()}
+        worst = {"value": fstr(value), "value_float": float(value), "margin": label,
+                 "state": {k: fstr(v) if isinstance(v, Fraction) else str(v) for k, v in state.items()}}
+    notes = sorted(set(d.unsupported))[:3]
+    if d.truncated:
+        notes.append("the cell budget was exhausted before the depth limit")
+    return Outcome(problem, d.cells, counts, fractions, cexs, worst, time.perf_counter() - t0, notes,
+                   edges=d.edges)
+
+
+def describe(outcome: Outcome) -> str:
+    """What exactly is covered, in one sentence."""
+    p = outcome.problem
+    box = ", ".join(f"{n} in [{fstr(lo)}, {fstr(hi)}]" for n, (lo, hi) in zip(p.names, p.box, strict=True))
+    f = outcome.volume
+    parts = [f"certified on {100 * float(f[CERTIFIED]):.4g}% of the box volume ({box})"]
+    if outcome.counterexamples:
+        c = outcome.counterexamples[0]
+        st = ", ".join(f"{k}={v}" for k, v in c["state"].items())
+        parts.append(f"refuted in cells covering {100 * float(f[REFUTED]):.4g}% (e.g. {c['margin']} margin "
+                     f"{c['value']} m at {st})")
+    elif f[REFUTED]:
+        parts.append(f"cells with unconfirmed counterexamples cover {100 * float(f[REFUTED]):.4g}%")
+    parts.append(f"unknown on {100 * float(f[UNKNOWN]):.4g}%")
+    if f[VACUOUS]:
+        parts.append(f"no admissible state on {100 * float(f[VACUOUS]):.4g}%")
+    return "; ".join(parts)
+
+
+def _obligation(outcome: Outcome, reading: Problem, shared_with: str | None, seconds: float) -> ObligationResult:
+    p = reading
+    verdict = outcome.verdict
+    reason = describe(outcome)
+    if verdict is Verdict.UNKNOWN:
+        reason = "not decided on the whole box: " + reason
+    evidence: dict[str, Any] = {
+        "statement": p.statement,
+        "rule_key": p.rule_key, "leader": p.leader, "variables": list(p.names),
+        "box": {n: [fstr(lo), fstr(hi)] for n, (lo, hi) in zip(p.names, p.box, strict=True)},
+        "cells": dict(outcome.counts),
+        "volume_fraction": {k: float(v) for k, v in outcome.volume.items()},
+        "volume_fraction_exact": {k: fstr(v) for k, v in outcome.volume.items()},
+        "worst_exact_margin": outcome.worst,
+        "counterexamples": outcome.counterexamples,
+        "solver_disagreements": outcome.crosscheck.get("disagreements", []),
+        "crosscheck": {k: v for k, v in outcome.crosscheck.items() if k != "disagreements"},
+        "notes": outcome.notes,
+        "fingerprint": p.fingerprint(),
+    }
+    if shared_with:
+        evidence["shared_with"] = shared_with
+    interp = p.interpretation
+    return ObligationResult(
+        id=f"{p.id}[{interp.label()}]", claim=p.claim, interpretation=interp.to_dict(), verdict=verdict,
+        reason=reason, evidence=evidence,
+        counterexample=outcome.counterexamples[0] if outcome.counterexamples else None,
+        engine="certify", seconds=seconds)
+
+
+def _solve_task(task: tuple[Problem, int, int]) -> Outcome:
+    return solve(*task)
+
+
+def certify(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
+            claims: Sequence[str] | None = None, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH,
+            box: Mapping[str, tuple[Fraction, Fraction]] | None = None, rule_keys: Sequence[str] | None = None,
+            mapper: Mapper | None = None, crosscheck: bool = True,
+            keep_cells: bool = False) -> EngineResult:
+    """Certify the claims for one parameter set (see the module docstring).
+
+    cells: root cells per speed axis; depth: adaptive split levels; box: overrides of the box per
+    cell variable (exact rationals); mapper: how problems are farmed out (``parallel``); crosscheck:
+    solve MPC (5) with cvxpy/Clarabel at cell representatives (a cross-check, never a certificate).
+    """
+    t0 = time.perf_counter()
+    problems = enumerate_problems(protocol, params, interpretation, claims=claims, rule_keys=rule_keys, box=box)
+    unique: dict[str, Problem] = {}
+    for p in problems:
+        unique.setdefault(p.fingerprint(), p)
+    tasks = [(p, cells, depth) for p in unique.values()]
+    outcomes_list = (mapper or _serial)(_solve_task, tasks)
+    outcomes = {o.problem.fingerprint(): o for o in outcomes_list}
+    if crosscheck:
+        from .crosscheck import crosscheck_outcome
+
+        for o in outcomes.values():
+            o.crosscheck = crosscheck_outcome(protocol, params, o)
+    results = []
+    first_id: dict[str, str] = {}
+    for p in problems:
+        fp = p.fingerprint()
+        o = outcomes[fp]
+        shared = first_id.get(fp)
+        first_id.setdefault(fp, f"{p.id}[{p.interpretation.label()}]")
+        results.append(_obligation(o, p, shared, 0.0 if shared else o.seconds))
+    meta: dict[str, Any] = {"cells": cells, "depth": depth, "problems": len(problems),
+                            "distinct_problems": len(unique), "seconds": time.perf_counter() - t0}
+    res = EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results, meta)
+    if keep_cells:
+        res.meta["_outcomes"] = outcomes  # for the certificate writer (removed before JSON output)
+    return res
+
+
+def _serial(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    return [fn(x) for x in items]
+
+
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEPTH", "NotReducible", "Outcome", "certify", "describe", "solve"]

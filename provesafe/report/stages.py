@@ -1,0 +1,162 @@
+"""The report's stages: each runs one engine and returns rows, sections and figures.
+
+This is the only place that knows the engines' entry points; the report and audit call
+``run_stage``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..interpretations import Interpretation
+from ..params import Params
+from ..protocol import Protocol
+from ..verdict import write_json_atomic
+from .render import Figure, Section
+from .verdicts import Row, rows_from
+
+if TYPE_CHECKING:
+    from .build import Settings
+
+
+@dataclass
+class StageOutcome:
+    rows: list[Row] = field(default_factory=list)
+    sections: list[Section] = field(default_factory=list)
+    repairs: list[str] = field(default_factory=list)
+    note: str = ""
+
+
+def run_stage(name: str, protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+              root: Path) -> StageOutcome:
+    fn = {"prove": prove_stage, "certify": certify_stage, "hunt": hunt_stage, "scenarios": scenario_stage}[name]
+    return fn(protocol, params, interp, settings, root)
+
+
+# -- prove -------------------------------------------------------------------------------------
+def prove_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+                root: Path) -> StageOutcome:
+    from ..prove import run_prove, write_proofs
+
+    result = run_prove(protocol, params, interp)
+    paths = write_proofs(result, root / "proofs")
+    by_id = {}
+    for p in paths:
+        if p.suffix == ".md":
+            by_id[p.stem] = p.relative_to(root).as_posix()
+    evidence = {i: by_id.get(r.id, "") for i, r in enumerate(result.results)}
+    rows = rows_from(result, evidence)
+    c = result.counts()
+    text = (f"{len(result.results)} obligation/reading pairs decided by exact symbolic and rational arithmetic: "
+            + ", ".join(f"{n} {k}" for k, n in c.items() if n) + ". Each refuted verdict carries a counterexample "
+            "replayed in exact rational arithmetic by a simulation that shares no code with the derivation.")
+    return StageOutcome(rows, [Section("prove: exact decisions", text)], note=text[:80])
+
+
+# -- certify -----------------------------------------------------------------------------------
+def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+                  root: Path) -> StageOutcome:
+    from ..certify.run import certify
+
+    result = certify(protocol, params, interp, cells=settings.certify_cells, depth=settings.certify_depth,
+                     keep_cells=True)
+    outcomes = result.meta.pop("_outcomes", None)
+    figures: list[Figure] = []
+    cert_rel = f"certify/{params.name}.json"
+    try:
+        from ..certify.certificate import certificate_document
+
+        write_json_atomic(root / cert_rel, certificate_document(result, outcomes))
+    except ImportError:
+        write_json_atomic(root / cert_rel, result.to_dict())
+    try:
+        from ..certify.figures import heatmaps
+
+        for path, caption in heatmaps(result, outcomes, root / "figures", prefix="certify"):
+            figures.append(Figure(Path(path).relative_to(root).as_posix(), caption))
+    except ImportError:
+        pass
+    rows = rows_from(result, {i: cert_rel for i in range(len(result.results))})
+    c = result.counts()
+    text = (f"{len(result.results)} claim/rule/reading triples over boxes of states, cells bounded with outward-"
+            "rounded interval arithmetic and refutations replayed exactly: "
+            + ", ".join(f"{n} {k}" for k, n in c.items() if n) + ". Certificate: " + cert_rel + ".")
+    return StageOutcome(rows, [Section("certify: sound certificates over boxes", text, figures)], note=text[:80])
+
+
+# -- hunt --------------------------------------------------------------------------------------
+def hunt_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+               root: Path) -> StageOutcome:
+    from ..hunt import hunt
+
+    out = root / "counterexamples"
+    res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed, out_dir=out)
+    return hunt_rows(res, root)
+
+
+def hunt_rows(res: Any, root: Path) -> StageOutcome:
+    rows: list[Row] = []
+    info = res.to_dict() if hasattr(res, "to_dict") else dict(res)
+    props = info.get("properties") or {}
+    for prop, p in sorted(props.items()):
+        found = p.get("violations", [])
+        if found:
+            first = found[0]
+            path = first.get("file", "")
+            rel = Path(path).resolve().relative_to(root.resolve()).as_posix() if path and Path(path).resolve().is_relative_to(root.resolve()) else path
+            rows.append(Row("hunt", f"hunt.{prop}", f"no run of the simulator violates '{prop}'", p.get("interpretation", {}),
+                            "refuted", f"{len(found)} violation(s), exactly replayed; first at step {first.get('step')} "
+                            f"with margin {first.get('margin')}", rel))
+        else:
+            rows.append(Row("hunt", f"hunt.{prop}", f"no run of the simulator violates '{prop}'", p.get("interpretation", {}),
+                            "unknown", f"searched {p.get('examples', 0)} examples ({p.get('slots', 0)} slots), "
+                            f"best margin {p.get('best_margin')}; found nothing (a search, not a proof)"))
+    figures = [Figure(Path(f).relative_to(root).as_posix(), "counterexample trace")
+               for f in info.get("figures", []) if Path(f).exists() and Path(f).resolve().is_relative_to(root.resolve())][:6]
+    text = (f"Hunting ran {info.get('examples', 0)} examples in phases {', '.join(info.get('phases', []))}. "
+            "A found violation is written only after an exact rational replay reproduces it.")
+    return StageOutcome(rows, [Section("hunt: adversarial search", text, figures)], note=text[:80])
+
+
+# -- scenarios ---------------------------------------------------------------------------------
+def scenario_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+                   root: Path) -> StageOutcome:
+    from ..sim import scenarios
+
+    figures: list[Figure] = []
+    texts = []
+    for name in ("fig4", "fig5"):
+        res = scenarios.run_named(name, protocol, params, interp, short=settings.short_scenarios,
+                                  out_dir=root / "figures")
+        texts.append(res.summary)
+        for path, caption in res.figures:
+            figures.append(Figure(Path(path).relative_to(root).as_posix(), caption))
+        data = res.to_dict()
+        data["figures"] = [{"path": Path(f["path"]).relative_to(root).as_posix(), "caption": f["caption"]}
+                           for f in data.get("figures", [])]
+        write_json_atomic(root / "scenarios" / f"{name}.json", data)
+    return StageOutcome([], [Section("Section IV scenarios (Fig. 4, Fig. 5)", " ".join(texts), figures)],
+                        note="fig4, fig5")
+
+
+def fig4_throughput(protocol: Protocol, params: Params, settings: Settings) -> Any:
+    """The Fig. 4 throughput curve (IV share -> throughput) for an audit."""
+    try:
+        from ..sim import scenarios
+    except ImportError:
+        return None
+    res = scenarios.run_named("fig4", protocol, params, None, short=settings.short_scenarios, out_dir=None)
+    return res.to_dict().get("throughput")
+
+
+def copy_tree(src: Path, dst: Path) -> None:
+    if src.exists():
+        shutil.copytree(src, dst, dirs_exist_ok=True)
+
+
+def load_json(path: Path) -> Any:
+    return json.loads(path.read_text())
