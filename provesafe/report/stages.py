@@ -62,29 +62,26 @@ def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | N
                   root: Path) -> StageOutcome:
     from ..certify.run import certify
 
-    result = certify(protocol, params, interp, cells=settings.certify_cells, depth=settings.certify_depth,
+    from ..certify.certificate import certificate
+    from ..certify.figures import heatmaps
+
+    reading = interp if interp is not None else Interpretation()
+    result = certify(protocol, params, reading, cells=settings.certify_cells, depth=settings.certify_depth,
                      keep_cells=True)
-    outcomes = result.meta.pop("_outcomes", None)
-    figures: list[Figure] = []
-    cert_rel = f"certify/{params.name}.json"
-    try:
-        from ..certify.certificate import certificate_document
-
-        write_json_atomic(root / cert_rel, certificate_document(result, outcomes))
-    except ImportError:
-        write_json_atomic(root / cert_rel, result.to_dict())
-    try:
-        from ..certify.figures import heatmaps
-
-        for path, caption in heatmaps(result, outcomes, root / "figures", prefix="certify"):
-            figures.append(Figure(Path(path).relative_to(root).as_posix(), caption))
-    except ImportError:
-        pass
+    cert = certificate(result)
+    result.meta.pop("_outcomes", None)
+    cert_rel = f"certify/{params.name}.certificate.json"
+    write_json_atomic(root / cert_rel, cert)
+    figures = [Figure(Path(path).relative_to(root).as_posix(),
+                      "certify: braking-feasible verdict and margin lower bound over (v, vL) at the boundary gap")
+               for path in heatmaps(cert, root / "figures")]
     rows = rows_from(result, {i: cert_rel for i in range(len(result.results))})
     c = result.counts()
-    text = (f"{len(result.results)} claim/rule/reading triples over boxes of states, cells bounded with outward-"
-            "rounded interval arithmetic and refutations replayed exactly: "
-            + ", ".join(f"{n} {k}" for k, n in c.items() if n) + ". Certificate: " + cert_rel + ".")
+    text = (f"{len(result.results)} claim/rule/leader triples under the reading '{reading.name}' over the whole box "
+            "of speeds [0, v_max]^2 (and admissible actions), cells bounded with outward-rounded interval arithmetic "
+            "and exact rational case splits, refutations replayed exactly: "
+            + ", ".join(f"{n} {k}" for k, n in c.items() if n) + f". Certificate (re-check with `provesafe certify "
+            f"--check`): {cert_rel}. Other readings: `provesafe certify` without --interpretation.")
     return StageOutcome(rows, [Section("certify: sound certificates over boxes", text, figures)], note=text[:80])
 
 

@@ -26,8 +26,9 @@ GROUPS = (
     ("fig4.", "Section IV simulation start (Fig. 4)"),
     ("fig5.", "Section IV simulation start (Fig. 5)"),
     ("braking-feasible", "Certified over boxes: maximal braking feasible for MPC (5)"),
-    ("step-invariance", "Certified over boxes: one-step invariance (recursive feasibility)"),
+    
     ("prediction-sound", "Certified over boxes: the leader prediction bounds the leader"),
+    ("recursive-feasibility", "Certified over boxes: one-step invariance of the initial condition"),
     ("hunt.", "Counterexample hunting through the simulator"),
 )
 
@@ -59,10 +60,14 @@ class Row:
 
 
 def rows_from(result: EngineResult, evidence: dict[int, str] | None = None) -> list[Row]:
-    """Rows of one engine result; *evidence* maps result index -> relative evidence path."""
+    """Rows of one engine result; *evidence* maps result index -> relative evidence path.
+
+    An id that carries its reading in brackets (``claim/rule[a=x,...]``) is shown without it: the
+    reading has its own column.
+    """
     out = []
     for i, r in enumerate(result.results):
-        out.append(Row(result.engine, r.id, r.claim, dict(r.interpretation), r.verdict.value,
+        out.append(Row(result.engine, r.id.split("[", 1)[0], r.claim, dict(r.interpretation), r.verdict.value,
                        _short(r.reason), (evidence or {}).get(i, ""), {"result": r}))
     return out
 
@@ -90,12 +95,13 @@ def summary_sentences(rows: list[Row]) -> list[str]:
         grp = by_group.get(title)
         if not grp:
             continue
-        refuted = sorted({f"{r.id} [{r.reading}]" for r in grp if r.verdict == "refuted"})
+        refuted = sorted({r.id for r in grp if r.verdict == "refuted"})
         unknown = sorted({r.id for r in grp if r.verdict == "unknown"})
         held = [r for r in grp if r.verdict in ("proved", "certified")]
         if refuted:
             shown = "; ".join(refuted[:4]) + (f"; and {len(refuted) - 4} more" if len(refuted) > 4 else "")
-            line = f"{title}: REFUTED by {len(refuted)} claim/reading pair(s): {shown}."
+            n_pairs = sum(1 for r in grp if r.verdict == "refuted")
+            line = f"{title}: REFUTED ({n_pairs} claim/reading pair(s)): {shown}."
         elif unknown and not held:
             line = f"{title}: undecided ({', '.join(unknown[:4])})."
         else:
