@@ -1,0 +1,510 @@
+"""Decide a ``Claim`` with concrete parameters exactly: proved, violated at a point, or unknown.
+
+Procedure (see ``docs`` in proofs/): (1) eliminate ``gap``: every constraint that involves it
+must read ``gap - L >= 0`` and every margin ``gap + rest``; the worst gap is max_i L_i, so a
+margin becomes max_i (L_i + rest). (2) ``max``/``min`` whose arguments are linear in the state
+("linear atoms", e.g. the clipping max(0, v + a h)) are removed by splitting the region into
+the pieces where each argument is the largest (exact LP prunes empty pieces and skips splits
+whose sign is fixed). (3) Every other ``max``/``min`` is moved into lattice normal form:
+a margin is min over clauses of max over disjuncts; margin >= 0 iff every clause holds, a clause
+holds where at least one disjunct is >= 0. (4) On each piece every disjunct is a polynomial of
+degree <= 2 minimised exactly over the polytope (``polytope.minimise``). A clause is proved on
+a piece when one disjunct's minimum is >= 0; a linear disjunct that fails somewhere splits the
+piece; a point where all disjuncts are negative is a violation. Anything else is unknown.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import sympy as sp
+
+from ..claims import Claim
+from ..compile import exact_function
+from ..vocabulary import SYM
+from .polytope import Linear, Minimum, QPoly, Region, Unsupported, minimise
+
+GAP = SYM["gap"]
+
+
+@dataclass
+class Disjunct:
+    """One alternative of a clause: the polynomial (with linear atoms) and whether it must be > 0."""
+
+    expr: sp.Expr
+    strict: bool = False
+
+
+Clause = list[Disjunct]
+
+
+@dataclass
+class Leaf:
+    """One piece of the case split and what was found there."""
+
+    margin: str
+    pieces: list[str]
+    status: str  # proved | violated | unknown
+    minimum: Fraction | None = None
+    where: dict[str, Fraction] | None = None
+    polynomial: str = ""
+
+
+@dataclass
+class Decision:
+    """The outcome for one claim: ``proved`` / ``violated`` (with ``point``) / ``unknown``."""
+
+    status: str
+    reason: str
+    point: dict[str, Fraction] | None = None
+    margin_label: str | None = None
+    margin_value: Fraction | None = None
+    leaves: list[Leaf] = field(default_factory=list)
+    min_value: Fraction | None = None
+    min_where: dict[str, Fraction] | None = None
+    simplified: dict[str, str] = field(default_factory=dict)
+    latex: dict[str, str] = field(default_factory=dict)
+    gap_bounds: list[str] = field(default_factory=list)
+    n_leaves: int = 0
+
+    def summary(self) -> dict[str, Any]:
+        return {"status": self.status, "reason": self.reason, "leaves": self.n_leaves,
+                "min_value": None if self.min_value is None else _fs(self.min_value),
+                "min_where": None if self.min_where is None else {k: _fs(v) for k, v in self.min_where.items()}}
+
+
+def _fs(x: Fraction) -> str:
+    return str(x.numerator) if x.denominator == 1 else f"{x.numerator}/{x.denominator}"
+
+
+# -- expression analysis -------------------------------------------------------------------------
+
+def _is_poly(e: sp.Expr, syms: tuple[sp.Symbol, ...], max_deg: int | None = None) -> bool:
+    if e.has(sp.Max, sp.Min):
+        return False
+    try:
+        p = sp.Poly(e, *syms)
+    except sp.PolynomialError:
+        return False
+    if any(not c.is_Rational for c in p.coeffs()):
+        return False
+    return max_deg is None or p.total_degree() <= max_deg
+
+
+def _is_linear_atom(e: sp.Basic, syms: tuple[sp.Symbol, ...]) -> bool:
+    return isinstance(e, (sp.Max, sp.Min)) and all(_is_poly(a, syms, 1) for a in e.args)
+
+
+def _has_lattice(e: sp.Basic, syms: tuple[sp.Symbol, ...]) -> bool:
+    if isinstance(e, (sp.Max, sp.Min)):
+        return not _is_linear_atom(e, syms)
+    return any(_has_lattice(a, syms) for a in e.args)
+
+
+def _cnf(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> list[list[sp.Expr]]:
+    """Lattice normal form: e == min over clauses of max over the clause's expressions."""
+    if not _has_lattice(e, syms):
+        return [[e]]
+    if isinstance(e, sp.Add):
+        out: list[list[sp.Expr]] = [[sp.Integer(0)]]
+        for arg in e.args:
+            c = _cnf(arg, syms)
+            out = [[x + y for x in c1 for y in c2] for c1 in out for c2 in c]
+        return out
+    if isinstance(e, sp.Max):
+        out = [[]]
+        for arg in e.args:
+            c = _cnf(arg, syms)
+            out = [c1 + c2 for c1 in out for c2 in c]
+        return out
+    if isinstance(e, sp.Min):
+        return [cl for arg in e.args for cl in _cnf(arg, syms)]
+    if isinstance(e, sp.Mul):
+        const = [a for a in e.args if a.is_number]
+        rest = [a for a in e.args if not a.is_number]
+        k = sp.Mul(*const)
+        if len(rest) == 1 and k != 0:
+            inner = _cnf(rest[0], syms)
+            if k > 0:
+                return [[k * x for x in cl] for cl in inner]
+            # k < 0: -(min max) = max min (-) -> distribute into CNF
+            neg = [[k * x for x in cl] for cl in inner]  # a list of "min over" groups, all maxed
+            return [list(choice) for choice in itertools.product(*neg)]
+    raise Unsupported(f"a max/min in a non-linear position: {sp.sstr(e)[:200]}")
+
+
+def _atoms(e: sp.Basic, syms: tuple[sp.Symbol, ...], out: dict[sp.Basic, None]) -> None:
+    if _is_linear_atom(e, syms):
+        out[e] = None
+        return
+    for a in e.args:
+        _atoms(a, syms, out)
+
+
+def _qpoly(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> QPoly:
+    p = sp.Poly(sp.expand(e), *syms)
+    terms: dict[tuple[int, ...], Fraction] = {}
+    for mono, c in p.terms():
+        if not c.is_Rational:
+            raise Unsupported(f"non-rational coefficient {c}")
+        terms[tuple(int(m) for m in mono)] = Fraction(int(c.p), int(c.q))
+    return QPoly(len(syms), terms)
+
+
+def _compose(f: QPoly, subs: dict[int, QPoly], n: int) -> QPoly:
+    """f(x, z) with z_j replaced by linear polynomials in x (indices >= n are atoms)."""
+    out: dict[tuple[int, ...], Fraction] = {}
+
+    def mul(a: dict[tuple[int, ...], Fraction], b: dict[tuple[int, ...], Fraction]) -> dict[tuple[int, ...], Fraction]:
+        r: dict[tuple[int, ...], Fraction] = {}
+        for ma, ca in a.items():
+            for mb, cb in b.items():
+                m = tuple(x + y for x, y in zip(ma, mb, strict=True))
+                r[m] = r.get(m, Fraction(0)) + ca * cb
+        return r
+
+    zero = (0,) * n
+    for mono, c in f.terms.items():
+        term: dict[tuple[int, ...], Fraction] = {tuple(mono[:n]): c}
+        for j, e in enumerate(mono[n:]):
+            for _ in range(e):
+                term = mul(term, subs[n + j].terms)
+        for m, cc in term.items():
+            out[m] = out.get(m, Fraction(0)) + cc
+    out = {m: c for m, c in out.items() if c != 0} or {zero: Fraction(0)}
+    return QPoly(n, out)
+
+
+# -- the decision ----------------------------------------------------------------------------------
+
+@dataclass
+class _Prepared:
+    names: tuple[str, ...]
+    syms: tuple[sp.Symbol, ...]
+    region: Region
+    gap_bounds: list[tuple[sp.Expr, bool, str]]
+    margins: dict[str, list[Clause]]
+    cache: dict[tuple[Linear, ...], Region] = field(default_factory=dict)
+
+    def add(self, region: Region, lin: Linear) -> Region:
+        """region + lin (pruned of redundant constraints), cached by its constraint list."""
+        key = (*region.constraints, lin)
+        got = self.cache.get(key)
+        if got is None:
+            got = region.with_constraint(lin)
+            if not got.is_empty():
+                got = got.pruned()
+            self.cache[key] = got
+        return got
+
+
+def prepare(claim: Claim, *, strict: bool = False) -> _Prepared:
+    """Gap elimination, region construction and lattice normal form (raises Unsupported)."""
+    syms = tuple(s for s in claim.variables if s != GAP)
+    has_gap = GAP in claim.variables
+    bounds: list[tuple[sp.Expr, bool, str]] = []
+    cons: list[Linear] = []
+    for b in claim.constraints:
+        e = b.expr
+        if has_gap and e.has(GAP):
+            rest = sp.expand(e - GAP) if not e.has(sp.Max, sp.Min) else e - GAP
+            if rest.has(GAP) or sp.simplify(sp.diff(e, GAP) - 1) != 0:
+                raise Unsupported(f"constraint {b.label!r} is not of the form gap - L >= 0")
+            bounds.append((-rest, b.strict, b.label))
+            continue
+        if not _is_poly(e, syms, 1):
+            raise Unsupported(f"constraint {b.label!r} is not linear in {', '.join(map(str, syms))}")
+        lin = _qpoly(e, syms).as_linear(b.label)
+        cons.append(lin)
+    if has_gap and not bounds:
+        raise Unsupported("gap has no lower bound")
+    region = Region(len(syms), tuple(cons))
+    region.check_bounded()
+    margins: dict[str, list[Clause]] = {}
+    for label, m in claim.margins.items():
+        if has_gap:
+            rest = m - GAP
+            if rest.has(GAP):
+                rest = sp.expand(rest)
+            if rest.has(GAP):
+                raise Unsupported(f"margin {label} is not gap + (terms free of gap)")
+            clauses: list[Clause] = []
+            per_bound = []
+            for L, bstrict, _ in bounds:
+                cl = _cnf(L + rest, syms)
+                per_bound.append([[Disjunct(x, strict and not bstrict) for x in c] for c in cl])
+            # max over bounds of (min over clauses): distribute
+            for combo in itertools.product(*per_bound):
+                clauses.append([d for c in combo for d in c])
+        else:
+            clauses = [[Disjunct(x, strict) for x in c] for c in _cnf(m, syms)]
+        margins[label] = clauses
+    return _Prepared(tuple(str(s) for s in syms), syms, region, bounds, margins)
+
+
+def decide(claim: Claim, *, strict: bool = False, stop_at_first: bool = True, max_leaves: int = 200000) -> Decision:
+    """Decide *claim* (parameters already substituted). ``strict``: every margin must be > 0."""
+    try:
+        prep = prepare(claim, strict=strict)
+    except Unsupported as exc:
+        return Decision("unknown", f"outside the exact method: {exc}")
+    dec = Decision("proved", "", gap_bounds=[f"{lab}: gap >= {sp.sstr(L)}" for L, _, lab in prep.gap_bounds])
+    for label, m in claim.margins.items():
+        simp = m if m.has(sp.Max, sp.Min) else sp.expand(m)
+        dec.simplified[label] = sp.sstr(simp)
+        dec.latex[label] = sp.latex(simp)
+    unknown_reason = ""
+    for label, clauses in prep.margins.items():
+        try:
+            res = _decide_margin(label, clauses, prep, dec, stop_at_first, max_leaves)
+        except Unsupported as exc:
+            unknown_reason = f"margin {label}: {exc}"
+            continue
+        if res == "violated":
+            dec.status = "violated"
+            if stop_at_first:
+                break
+        elif res == "unknown" and not unknown_reason:
+            unknown_reason = f"margin {label}: no disjunct proved and no common violation found on some piece"
+    if dec.status != "violated" and unknown_reason:
+        dec.status = "unknown"
+        dec.reason = unknown_reason
+    elif dec.status == "proved":
+        low = _fs(dec.min_value or Fraction(0))
+        dec.reason = f"every margin >= 0 on all {dec.n_leaves} pieces (exact minimum {low})"
+    return dec
+
+
+def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Decision, stop: bool,
+                   max_leaves: int) -> str:
+    syms = prep.syms
+    n = len(syms)
+    atoms_d: dict[sp.Basic, None] = {}
+    for cl in clauses:
+        for d in cl:
+            _atoms(d.expr, syms, atoms_d)
+    atoms = list(atoms_d)
+    zs = tuple(sp.Dummy(f"z{j}") for j in range(len(atoms)))
+    allsyms = syms + zs
+    rep = dict(zip(atoms, zs, strict=True))
+    qclauses = [[(_qpoly(d.expr.xreplace(rep), allsyms), d.strict, d.expr) for d in cl] for cl in clauses]
+    atom_args = [[_qpoly(a, syms) for a in atom.args] for atom in atoms]
+    atom_strs = [[sp.sstr(a) for a in atom.args] for atom in atoms]
+    used: set[int] = set()
+    for qcl in qclauses:
+        for q, _, _ in qcl:
+            for mono in q.terms:
+                used |= {j for j, e in enumerate(mono[n:]) if e}
+    order = [j for j in range(len(atoms)) if j in used]
+    outcome = "proved"
+
+    def leaf(region: Region, choice: dict[int, QPoly], pieces: list[str]) -> str:
+        nonlocal outcome
+        dec.n_leaves += 1
+        if dec.n_leaves > max_leaves:
+            raise Unsupported(f"more than {max_leaves} pieces")
+        subs = {n + j: p for j, p in choice.items()}
+        result = "proved"
+        for cl in qclauses:
+            polys = [(_compose(q, subs, n) if len(q.terms) and q.n > n else QPoly(n, dict(q.terms)), s)
+                     for q, s, _ in cl]
+            r = _clause(label, region, polys, pieces, prep, dec)
+            if r == "violated":
+                return "violated"
+            if r == "unknown":
+                result = "unknown"
+        return result
+
+    def dfs(k: int, region: Region, choice: dict[int, QPoly], pieces: list[str]) -> str:
+        if k == len(order):
+            return leaf(region, choice, pieces)
+        j = order[k]
+        atom = atoms[j]
+        args = atom_args[j]
+        result = "proved"
+        for i, ai in enumerate(args):
+            reg = region
+            extra: list[str] = []
+            empty = False
+            for kk, ak in enumerate(args):
+                if kk == i:
+                    continue
+                diff = _sub(ai, ak) if isinstance(atom, sp.Max) else _sub(ak, ai)
+                lin = diff.as_linear(f"{atom_strs[j][i]} {'>=' if isinstance(atom, sp.Max) else '<='} "
+                                     f"{atom_strs[j][kk]}")
+                lo = reg.lp_min(lin)
+                if lo is None:
+                    empty = True
+                    break
+                if lo >= 0:
+                    continue
+                reg = prep.add(reg, lin)
+                extra.append(lin.label)
+                if reg.is_empty():
+                    empty = True
+                    break
+            if empty:
+                continue
+            r = dfs(k + 1, reg, {**choice, j: ai}, pieces + extra)
+            if r == "violated":
+                return "violated"
+            if r == "unknown":
+                result = "unknown"
+        return result
+
+    outcome = dfs(0, prep.region, {}, [])
+    return outcome
+
+
+def _sub(a: QPoly, b: QPoly) -> QPoly:
+    t = dict(a.terms)
+    for m, c in b.terms.items():
+        t[m] = t.get(m, Fraction(0)) - c
+    return QPoly(a.n, t)
+
+
+def _to_expr(q: QPoly, syms: tuple[sp.Symbol, ...]) -> sp.Expr:
+    return sp.Add(*[sp.Rational(c.numerator, c.denominator) * sp.Mul(*[s ** e for s, e in zip(syms, m, strict=True)])
+                    for m, c in sorted(q.terms.items()) if c != 0])
+
+
+def _clause(label: str, region: Region, polys: list[tuple[QPoly, bool]], pieces: list[str], prep: _Prepared,
+            dec: Decision, removed: tuple[tuple[QPoly, bool], ...] = ()) -> str:
+    names = prep.names
+    mins: list[Minimum] = []
+    for q, s in polys:
+        if q.degree > 2:
+            raise Unsupported(f"degree {q.degree} > 2 on a piece")
+        mn = minimise(q, region)
+        if mn is None:
+            return "proved"  # empty piece
+        if mn.value > 0 or (mn.value == 0 and not s):
+            _record(dec, label, pieces, "proved", mn, names, q, prep.syms)
+            return "proved"
+        mins.append(mn)
+    for idx, (q, _s) in enumerate(polys):
+        if q.is_linear() and len(polys) > 1:
+            neg = _sub(QPoly(q.n, {}), q).as_linear(f"{_fmt(q, prep.names)} <= 0")
+            sub_region = prep.add(region, neg)
+            if sub_region.is_empty():
+                return "proved"
+            rest = [p for k, p in enumerate(polys) if k != idx]
+            return _clause(label, sub_region, rest, [*pieces, neg.label], prep, dec,
+                           (*removed, polys[idx]))
+    candidates = [mn.point for mn in mins]
+    if len(polys) > 1:
+        total = QPoly(region.n, {})
+        for q, _ in polys:
+            total = _sub(total, _sub(QPoly(q.n, {}), q))
+        msum = minimise(total, region)
+        if msum is not None:
+            candidates.append(msum.point)
+        candidates += [vt.point for vt in region.vertices()]
+    for point in candidates:
+        x = _violating(point, region, polys, removed)
+        mn = mins[0]
+        if x is not None:
+            worst = max(q.value(x) for q, _ in polys)
+            rec = Minimum(worst, x, mn.candidates)
+            _record(dec, label, pieces, "violated", rec, names, polys[0][0], prep.syms)
+            if dec.point is None:
+                dec.point = dict(zip(names, x, strict=True))
+                dec.margin_label = label
+                dec.margin_value = worst
+            return "violated"
+    _record(dec, label, pieces, "unknown", mins[0], names, polys[0][0], prep.syms)
+    return "unknown"
+
+
+def _fmt(q: QPoly, names: tuple[str, ...]) -> str:
+    """A readable form of a polynomial, without sympy (fast)."""
+    parts = []
+    for mono, c in sorted(q.terms.items(), reverse=True):
+        if c == 0:
+            continue
+        var = "*".join(f"{n}^{e}" if e > 1 else n for n, e in zip(names, mono, strict=True) if e)
+        parts.append(f"{_fs(c)}{'*' + var if var else ''}")
+    return " + ".join(parts) or "0"
+
+
+def _bad(q: QPoly, s: bool, x: tuple[Fraction, ...]) -> bool:
+    val = q.value(x)
+    return val < 0 or (s and val <= 0)
+
+
+def _violating(x: tuple[Fraction, ...], region: Region, polys: list[tuple[QPoly, bool]],
+               removed: tuple[tuple[QPoly, bool], ...]) -> tuple[Fraction, ...] | None:
+    """x if every disjunct fails there; if only removed linear disjuncts hold (= 0 on the boundary of
+    their split), a point nudged exactly toward the piece's vertex centroid where all fail."""
+    if not all(_bad(q, s, x) for q, s in polys):
+        return None
+    if all(_bad(q, s, x) for q, s in removed):
+        return x
+    verts = region.vertices()
+    c = tuple(sum((vt.point[i] for vt in verts), Fraction(0)) / len(verts) for i in range(region.n))
+    t = Fraction(1)
+    for _ in range(80):
+        y = tuple(xi + t * (ci - xi) for xi, ci in zip(x, c, strict=True))
+        if all(_bad(q, s, y) for q, s in (*polys, *removed)):
+            return y
+        t /= 2
+    return None
+
+
+def _record(dec: Decision, label: str, pieces: list[str], status: str, mn: Minimum, names: tuple[str, ...],
+            q: QPoly, syms: tuple[sp.Symbol, ...]) -> None:
+    where = dict(zip(names, mn.point, strict=True))
+    if status == "proved" and (dec.min_value is None or mn.value < dec.min_value):
+        dec.min_value = mn.value
+        dec.min_where = where
+    if len(dec.leaves) < 400 or status != "proved":
+        dec.leaves.append(Leaf(label, list(pieces), status, mn.value, where, _fmt(q, names)))
+
+
+def evaluate_claim(claim: Claim, point: dict[str, Fraction]) -> dict[str, Any]:
+    """Evaluate every constraint and margin of *claim* exactly at *point* (names -> Fractions)."""
+    names = [str(s) for s in claim.variables]
+    args = [point[n] for n in names]
+    cons = {}
+    for b in claim.constraints:
+        val = exact_function(b.expr, names)(*args)
+        cons[b.label] = (val, val > 0 if b.strict else val >= 0)
+    margins = {lab: exact_function(m, names)(*args) for lab, m in claim.margins.items()}
+    return {"constraints": cons, "margins": margins}
+
+
+def gap_for(claim: Claim, point: dict[str, Fraction], *, strict: bool = False) -> tuple[Fraction, str] | None:
+    """The worst admissible gap at *point* (the largest lower bound), nudged past a strict bound.
+
+    Returns (gap, violated margin label) when some margin fails there, else None.
+    """
+    names = [str(s) for s in claim.variables if s != GAP]
+    args = [point[n] for n in names]
+    bounds = []
+    for b in claim.constraints:
+        if b.expr.has(GAP):
+            L = exact_function(-(b.expr - GAP), names)(*args)
+            bounds.append((Fraction(L), b.strict))
+    if not bounds:
+        return None
+    G = max(L for L, _ in bounds)
+    binding_strict = any(s for L, s in bounds if L == G)
+    full = [*names, "gap"]
+    best: tuple[Fraction, str] | None = None
+    for lab, m in claim.margins.items():
+        val = Fraction(exact_function(m, full)(*args, G))
+        bad = val < 0 or (strict and val <= 0)
+        if not bad:
+            continue
+        if binding_strict:
+            if val >= 0:
+                continue
+            g = G - val / 2
+        else:
+            g = G
+        if best is None:
+            best = (g, lab)
+    return best

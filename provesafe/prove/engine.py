@@ -1,0 +1,218 @@
+"""The ``prove`` engine: obligations x interpretations -> exact verdicts with evidence.
+
+For each obligation, the ambiguities it may depend on are narrowed to those that change its
+claims for the given protocol and parameters (a reading that yields the identical claim is not
+enumerated twice), then every reading of those is decided (``interpretations.readings``).
+"""
+
+from __future__ import annotations
+
+import time
+from fractions import Fraction
+from typing import Any
+
+import sympy as sp
+
+from ..claims import Claim
+from ..dims import dimension
+from ..errors import DimensionError, UnknownName, did_you_mean
+from ..interpretations import Interpretation, readings
+from ..params import Params, fstr
+from ..protocol import Protocol
+from ..verdict import EngineResult, ObligationResult, Verdict
+from ..vocabulary import SPEED, SYMBOLS
+from . import special
+from .decide import GAP, Decision, decide, evaluate_claim, gap_for
+from .obligations import SPECS, Part, Spec
+
+DIMS = {**{n: d for n, (d, _) in SYMBOLS.items()}, "u": SPEED, "w": SPEED}
+
+
+def _fp(parts: list[Part], params: Params) -> str:
+    out = []
+    for p in parts:
+        c = p.claim.substituted(params.subs(p.cls))
+        out.append(sp.srepr((c.variables, tuple((b.expr, b.strict) for b in c.constraints),
+                             tuple(sorted(c.margins.items())))))
+    return "|".join(out)
+
+
+def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpretation | None = None) -> list[str]:
+    """The ambiguities among ``spec.deps`` whose readings change the obligation's claims."""
+    if spec.build is None:
+        return sorted(special.deps(spec, protocol))
+    from ..interpretations import AMBIGUITIES
+    ref = Interpretation()
+    base_fp = _fp(spec.build(protocol, params, ref), params)
+    keep = []
+    for a in spec.deps:
+        for opt in AMBIGUITIES[a].options:
+            if opt == AMBIGUITIES[a].default:
+                continue
+            if _fp(spec.build(protocol, params, Interpretation({a: opt})), params) != base_fp:
+                keep.append(a)
+                break
+    return sorted(keep)
+
+
+def dims_ok(claims: list[Claim]) -> tuple[bool, list[str]]:
+    """Dimensional analysis of every constraint and margin (all must be consistent; margins lengths)."""
+    problems = []
+    for c in claims:
+        for b in c.constraints:
+            try:
+                dimension(b.expr, field=b.label, dims=DIMS)
+            except DimensionError as exc:
+                problems.append(f"{b.label}: {exc.message}")
+        for lab, m in c.margins.items():
+            try:
+                dimension(m, field=lab, dims=DIMS)
+            except DimensionError as exc:
+                problems.append(f"{lab}: {exc.message}")
+    return (not problems), problems
+
+
+def _point_strs(pt: dict[str, Fraction]) -> dict[str, str]:
+    return {k: fstr(v) for k, v in pt.items()}
+
+
+_CACHE: dict[str, Decision] = {}
+
+
+def _decide_cached(claim: Claim, strict: bool) -> Decision:
+    """decide() memoised on the exact claim (readings often give identical parts)."""
+    key = sp.srepr((claim.variables, tuple((b.expr, b.strict) for b in claim.constraints),
+                    tuple(sorted(claim.margins.items())))) + str(strict)
+    if key not in _CACHE:
+        if len(_CACHE) > 2000:
+            _CACHE.clear()
+        _CACHE[key] = decide(claim, strict=strict)
+    return _CACHE[key]
+
+
+def decide_part(part: Part, params: Params) -> dict[str, Any]:
+    """Decide one part and replay its counterexample; returns a record for the evidence."""
+    claim = part.claim.substituted(params.subs(part.cls))
+    claim = Claim(claim.id, part.claim.statement, claim.variables, claim.constraints, claim.margins,
+                  claim.gap_hypothesis, part.claim.source, claim.depends_on, claim.notes)
+    dec: Decision = _decide_cached(claim, part.strict)
+    rec: dict[str, Any] = {"part": part.name, "role": part.role, "status": dec.status, "reason": dec.reason,
+                           "decision": dec, "claim": claim, "raw": part.claim}
+    if dec.status != "violated" or dec.point is None:
+        return rec
+    point = dict(dec.point)
+    if GAP in claim.variables:
+        found = gap_for(claim, point, strict=part.strict)
+        if found is None:
+            rec.update(status="unknown", reason="a violating point was found but no violating gap (engine bug?)")
+            return rec
+        point["gap"] = found[0]
+    ev = evaluate_claim(claim, point)
+    cons_ok = all(ok for _, ok in ev["constraints"].values())
+    bad = {k: m for k, m in ev["margins"].items() if m < 0 or (part.strict and m <= 0)}
+    if not cons_ok or not bad:
+        rec.update(status="unknown", reason="the minimiser does not violate the claim when re-evaluated exactly "
+                                            "(engine bug: report it)")
+        return rec
+    label, value = min(bad.items(), key=lambda kv: kv[1])
+    rr = part.replay(point)
+    state = {k: x for k, x in point.items() if k not in ("u", "w")}
+    actions = {"follower_first_move_u" if k == "u" else "leader_speed_w": fstr(x) for k, x in point.items()
+               if k in ("u", "w")}
+    if "brake" in part.name or "braking" in part.name:
+        actions["follower"] = "maximal braking (eqs. (3)-(4) lower bound each slot)"
+    rec["counterexample"] = {"state": _point_strs(state), "actions": actions, "margin_label": label,
+                             "margin": fstr(value), "replay": rr.to_dict(), "replayed": rr.violated}
+    if not rr.violated:
+        rec.update(status="unknown", reason=f"the exact replay does not confirm the violation ({rr.detail}); "
+                                            "engine bug: report it")
+    else:
+        rec["status"] = "refuted"
+    return rec
+
+
+def combine(records: list[dict[str, Any]]) -> tuple[Verdict, str, dict[str, Any] | None]:
+    """Roles: 'all' parts must all be proved; 'prove' parts prove only; 'refute' parts refute only."""
+    for r in records:
+        if r["role"] in ("all", "refute") and r["status"] == "refuted":
+            return Verdict.REFUTED, f"{r['part']}: violated, counterexample replayed exactly", r["counterexample"]
+    need = [r for r in records if r["role"] in ("all", "prove")]
+    if need and all(r["status"] == "proved" for r in need):
+        return Verdict.PROVED, "; ".join(f"{r['part']}: {r['reason']}" for r in need), None
+    open_ = [r for r in need if r["status"] != "proved"]
+    reason = "; ".join(f"{r['part']}: {r['status']} ({r['reason']})" for r in open_)
+    refuters = [r for r in records if r["role"] == "refute"]
+    if refuters:
+        reason += "; the step from states satisfying the hypothesis: " + ", ".join(
+            f"{r['status']}" for r in refuters)
+    return Verdict.UNKNOWN, reason, None
+
+
+def evidence_of(records: list[dict[str, Any]]) -> dict[str, Any]:
+    out = []
+    for r in records:
+        dec: Decision = r["decision"]
+        out.append({"part": r["part"], "role": r["role"], "status": r["status"], "reason": r["reason"],
+                    "statement": r["raw"].statement or r["raw"].id, "source": r["raw"].source,
+                    "pieces": dec.n_leaves,
+                    "minimum": None if dec.min_value is None else fstr(dec.min_value),
+                    "minimum_at": None if dec.min_where is None else _point_strs(dec.min_where),
+                    "gap_bounds": dec.gap_bounds, "margins": dec.simplified,
+                    "constraints": [f"{b.label}: {sp.sstr(b.expr)} {'>' if b.strict else '>='} 0"
+                                    for b in r["claim"].constraints],
+                    "leaves": [{"margin": lf.margin, "pieces": lf.pieces, "status": lf.status,
+                                "minimum": None if lf.minimum is None else fstr(lf.minimum),
+                                "at": None if lf.where is None else _point_strs(lf.where),
+                                "polynomial": lf.polynomial} for lf in dec.leaves[:10]]})
+    return {"parts": out}
+
+
+def run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> ObligationResult:
+    t0 = time.perf_counter()
+    if spec.build is None:
+        res = special.run(spec, protocol, params, interp)
+        res.seconds = round(time.perf_counter() - t0, 3)
+        return res
+    parts = spec.build(protocol, params, interp)
+    records = [decide_part(p, params) for p in parts]
+    verdict, reason, cx = combine(records)
+    ok, problems = dims_ok([p.claim for p in parts])
+    ev = evidence_of(records)
+    if problems:
+        ev["dimension_problems"] = problems
+    if cx is not None:
+        cx = {**cx, "params": params.to_dict()}
+    return ObligationResult(spec.id, spec.claim, interp.to_dict(), verdict, reason, ev, cx, ok, "prove",
+                            round(time.perf_counter() - t0, 3))
+
+
+def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
+              obligations: list[str] | None = None, symbolic: bool = False) -> EngineResult:
+    """Decide every obligation (or the named ones) for *protocol* and *params*.
+
+    One ObligationResult per (obligation, reading of the ambiguities it depends on); with
+    *interpretation* given, only its readings are taken. ``symbolic``: parameters stay symbols
+    (see ``provesafe.prove.symbolic``).
+    """
+    ids = obligations if obligations else list(SPECS)
+    for oid in ids:
+        if oid not in SPECS:
+            raise UnknownName(f"{oid!r} is not an obligation", field="--obligation", value=oid,
+                              hint=did_you_mean(oid, list(SPECS)))
+    result = EngineResult("prove", protocol.id, protocol.hash(), params.to_dict(),
+                          meta={"mode": "symbolic" if symbolic else "exact"})
+    t0 = time.perf_counter()
+    if symbolic:
+        from . import symbolic as S
+        for oid in ids:
+            result.results.extend(S.run_symbolic(SPECS[oid], protocol, params, interpretation))
+    else:
+        for oid in ids:
+            spec = SPECS[oid]
+            deps = effective_deps(spec, protocol, params)
+            base = interpretation or Interpretation()
+            rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
+            for interp in rs:
+                result.results.append(run_obligation(spec, protocol, params, interp))
+    result.meta["seconds"] = round(time.perf_counter() - t0, 3)
+    return result

@@ -1,0 +1,495 @@
+"""The proof obligations of ``provesafe prove``: what each claim of the paper says, as Claims.
+
+Every obligation is built from the protocol (``Protocol`` distances, rule table and leader
+prediction) through ``provesafe.claims``; nothing here re-types a formula. An obligation has
+*parts*, each a ``Claim`` to decide plus the exact replay of a counterexample of that part:
+
+* role ``all``: must be proved for the obligation to be proved; a replayed violation refutes it;
+* role ``prove``: an invariant step over a superset of the reachable states (proves, never refutes);
+* role ``refute``: the same step restricted to states satisfying the theorem's hypothesis, so a
+  violation is a concrete trajectory from an admissible initial state (refutes, never proves).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import sympy as sp
+
+from .. import claims as C
+from ..claims import Bound, Claim
+from ..interpretations import Interpretation
+from ..params import Params
+from ..protocol import Protocol
+from ..vocabulary import SYM
+from . import replay as R
+
+v, vL, gap, h, d_min, v_max, a_max = (SYM[n] for n in ("v", "vL", "gap", "h", "d_min", "v_max", "a_max"))
+a_i, a_h = SYM["a_i"], SYM["a_h"]
+u, w = C.u, C.w
+
+Replay = Callable[[dict[str, Fraction]], R.ReplayResult]
+PREDICTION = ("lead.index", "lead.clip", "lead.accel")
+
+
+@dataclass
+class Part:
+    """One claim of an obligation (parameters substituted), its role and its replay."""
+
+    name: str
+    claim: Claim
+    role: str
+    replay: Replay
+    strict: bool = False
+
+    @property
+    def cls(self) -> str:
+        """The vehicle class whose a_max / v_max the claim's parameters take."""
+        return "hv" if "class=hv" in self.claim.notes else "iv"
+
+
+@dataclass
+class Spec:
+    """An obligation: id, the precise claim, the paper's passage, the ambiguities it may depend on."""
+
+    id: str
+    claim: str
+    source: str
+    deps: tuple[str, ...]
+    build: Callable[[Protocol, Params, Interpretation], list[Part]] | None = None
+    custom: Callable[..., object] | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def _cls(rule_key: str) -> str:
+    return "hv" if rule_key.endswith(".hv") else "iv"
+
+
+def _sub(claim: Claim, params: Params, cls: str = "iv") -> Claim:
+    """The claim as built from the protocol (parameters are substituted by the engine, class *cls*);
+    where it quantifies over ``gap``, the leader is ahead (gap > 0, the theorems' x^i < x^j)."""
+    cons = claim.constraints
+    if gap in claim.variables and not any(b.label.startswith("gap > 0") for b in cons):
+        cons = (*cons, Bound(gap, "gap > 0 (leader ahead)", True))
+    return Claim(claim.id, claim.statement, claim.variables, cons, claim.margins, claim.gap_hypothesis,
+                 claim.source, claim.depends_on, [*claim.notes, f"class={cls}"])
+
+
+def _a(params: Params, name: str) -> Fraction:
+    return params.a_i if name == "a_i" else params.a_h
+
+
+# -- replays -------------------------------------------------------------------------------------
+
+def _static(fn: Callable[[dict[str, Fraction]], Fraction], what: str) -> Replay:
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        m = fn(pt)
+        return R.ReplayResult(m < 0, m, what)
+    return run
+
+
+def _horizon_replay(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str) -> Replay:
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        res = R.horizon(protocol, interp, params, rule_key, pt["v"], pt["vL"], pt["gap"])
+        hyp = pt["gap"] - R.rule_distance(protocol, interp, params, rule_key, pt["v"], pt["vL"])
+        res.admissible = hyp >= 0
+        res.violated = res.violated and res.admissible
+        res.detail += f"; initial condition gap - D(v, vL) = {hyp}"
+        return res
+    return run
+
+
+def _step_replay(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str, leader: str,
+                 *, first_move: str, target: str, floor: Fraction = Fraction(0), strict: bool = False,
+                 hypothesis: bool = True, hv_rule: bool = False, own_brake: Fraction | None = None) -> Replay:
+    """first_move: 'any' (must meet MPC (5)'s k=0 constraint) or 'brake'; target: 'distance'
+    (gap' >= D(u, w)) or 'gap' (gap' >= floor, > when strict)."""
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        vv, vl, g = pt["v"], pt["vL"], pt["gap"]
+        a = own_brake if own_brake is not None else _a(params, protocol.rule(rule_key).a)
+        uu = R.braking_speeds(vv, a, params, _cls(rule_key), 1)[0] if first_move == "brake" else pt["u"]
+        r = R.one_step(protocol, interp, params, rule_key, leader, vv, vl, g, uu, pt["w"], own_brake)
+        ok = r["u_admissible"] and r["w_admissible"]
+        if first_move == "any" and not hv_rule:
+            ok = ok and r["k0"] >= 0
+        if hypothesis:
+            ok = ok and r["hypothesis"] >= 0
+        if target == "distance":
+            m = r["target"]
+            if hv_rule:
+                ok = ok and True
+            bad = m < 0
+        else:
+            m = r["gap1"] - floor
+            bad = m <= 0 if strict else m < 0
+            if hv_rule:
+                ok = ok and r["target"] > 0 and g > 0
+            elif floor == 0:
+                ok = ok and g > 0
+            else:
+                ok = ok and g >= floor
+        return R.ReplayResult(bad and ok, m, f"one slot: u={uu}, w={pt['w']}, gap'={r['gap1']}", ok,
+                              R.step_report({**r, "u": uu, "w": pt["w"]}))
+    return run
+
+
+# -- claim builders ----------------------------------------------------------------------------------
+
+def _gap_step_claim(protocol: Protocol, rule_key: str, interp: Interpretation, leader: str, floor: sp.Expr,
+                    strict: bool, with_hypothesis: bool) -> Claim:
+    """gap >= floor (> 0 when strict) and a first move meeting MPC (5)'s k=0 constraint give
+    gap' = gap + (w - u) h >= floor (> when strict) after any admissible leader speed w."""
+    si = C.step_invariance(protocol, rule_key, interp, leader_brake=leader, any_first_move=True)
+    cons = [b for b in si.constraints if b.label != "initial condition"]
+    cons.append(Bound(gap - floor, "invariant", strict))
+    if with_hypothesis:
+        cons += [b for b in si.constraints if b.label == "initial condition"]
+    return Claim("gap-step", "", si.variables, tuple(cons), {"t+h": gap + (w - u) * h - floor},
+                 source=si.source)
+
+
+def _hv_gap_step_claim(protocol: Protocol, interp: Interpretation, with_hypothesis: bool) -> Claim:
+    """An HV with gap > 0 that keeps its rule at t+h (gap' > D0(u, w, a_h)) has gap' > 0."""
+    rk = "single.hv"
+    a = C.rule_braking(protocol, rk)
+    cons = [*C.speed_box(),
+            Bound(w, "w >= 0"), Bound(w - (vL + a_i * h), "w >= vL + a_i h"),
+            Bound(v_max - w, "w <= v_max"), Bound(vL + a_max * h - w, "w <= vL + a_max h"),
+            Bound(u, "u >= 0"), Bound(u - (v + a * h), "u >= v + a h"),
+            Bound(v_max - u, "u <= v_max"), Bound(v + a_max * h - u, "u <= v + a_max h"),
+            Bound(gap, "gap > 0", True),
+            Bound(gap + (w - u) * h - C.initial_distance(protocol, rk, interp, speed=u, lead_speed=w),
+                  "rule kept at t+h", True)]
+    if with_hypothesis:
+        cons.append(Bound(gap - C.initial_distance(protocol, rk, interp), "rule kept at t"))
+    return Claim("hv-gap-step", "", (v, vL, gap, u, w), tuple(cons), {"t+h": gap + (w - u) * h})
+
+
+def _static_claim(variables: tuple[sp.Symbol, ...], margin: sp.Expr, box: list[Bound], label: str = "margin") -> Claim:
+    return Claim("static", "", variables, tuple(box), {label: margin})
+
+
+def _speed_box_1(sym: sp.Symbol) -> list[Bound]:
+    return [Bound(sym, f"{sym} >= 0"), Bound(v_max - sym, f"{sym} <= v_max")]
+
+
+def static_obstacle_claim(protocol: Protocol, rule_key: str, interp: Interpretation, horizon: int) -> Claim:
+    """MPC (15)'s constraint w.r.t. c^l: x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a) for the
+    maximal-braking plan, given condition (ii) x_t(c^l) - x_t >= d_s(v, a) [m]."""
+    a = C.rule_braking(protocol, rule_key)
+    plan = C.braking_plan(protocol, rule_key, horizon)
+    margins = {}
+    travel: sp.Expr = sp.Integer(0)
+    for k in range(horizon):
+        travel += plan[k] * h
+        margins[f"k={k}"] = gap - travel - protocol.call("ds", interp, v=plan[k], a=a)
+    cons = (*_speed_box_1(v), Bound(gap - protocol.call("ds", interp, v=v, a=a), "condition (ii)"))
+    return Claim("static-obstacle", "", (v, gap), cons, margins, gap_hypothesis=protocol.call("ds", interp, v=v, a=a))
+
+
+def monotone_claim(protocol: Protocol, rule_key: str, interp: Interpretation) -> Claim:
+    """Every polynomial piece of the rule's distance is non-decreasing in the own speed v."""
+    from .decide import _cnf
+    dist = C.initial_distance(protocol, rule_key, interp)
+    pieces = [x for cl in _cnf(dist, (v, vL)) for x in cl]
+    margins = {f"dD/dv piece {i}": sp.diff(p, v) for i, p in enumerate(pieces)}
+    return Claim("monotone", "", (v, vL), tuple(C.speed_box()), margins)
+
+
+# -- the obligations -------------------------------------------------------------------------------
+
+def _d0_floor(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    floor = d_min - a_i * h ** 2 / 2
+    margin = protocol.call("D0", interp, v=v, vL=vL, a=a_i) - floor
+    cl = _sub(_static_claim((v, vL), margin, C.speed_box()), params)
+
+    def fn(pt: dict[str, Fraction]) -> Fraction:
+        d0 = R.distance(protocol, interp, params, "D0", v=pt["v"], vL=pt["vL"], a=params.a_i)
+        return d0 - (params.d_min - params.a_i * params.h ** 2 / 2)
+    return [Part("floor", cl, "all", _static(fn, "D0_s(v, vL, a_i) - (d_min - a_i h^2/2)"))]
+
+
+def _braking_part(protocol: Protocol, params: Params, interp: Interpretation, rule_key: str) -> Part:
+    cl = _sub(C.braking_feasible(protocol, rule_key, interp, params.horizon), params, _cls(rule_key))
+    return Part(f"braking-feasible[{rule_key}]", cl, "all", _horizon_replay(protocol, interp, params, rule_key))
+
+
+def _step_parts(protocol: Protocol, params: Params, interp: Interpretation, rule_key: str, leader: str,
+                moves: tuple[str, ...] = ("brake", "any")) -> list[Part]:
+    out = []
+    for mv in moves:
+        cl = _sub(C.step_invariance(protocol, rule_key, interp, leader_brake=leader, any_first_move=(mv == "any")),
+                  params, _cls(rule_key))
+        out.append(Part(f"step[{rule_key}, first move {mv}, leader {leader}]", cl, "all",
+                        _step_replay(protocol, interp, params, rule_key, leader, first_move=mv, target="distance")))
+    return out
+
+
+def _thm1_braking(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    return [_braking_part(protocol, params, interp, "single.iv.follower-iv")]
+
+
+def _thm1_invariance(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    return _step_parts(protocol, params, interp, "single.iv.follower-iv", "a_i")
+
+
+def _gap_invariant(rule_key: str, leader: str, kind: str) -> Callable[[Protocol, Params, Interpretation], list[Part]]:
+    def build(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+        strict = kind == "positive"
+        floor = sp.Integer(0) if strict else d_min
+        ffloor = Fraction(0) if strict else params.d_min
+        cls = _cls(rule_key)
+        parts = []
+        if not strict:
+            hyp = C.initial_distance(protocol, rule_key, interp)
+            base = Claim("base", "", (v, vL, gap), (*C.speed_box(), Bound(gap - hyp, "initial condition"),
+                                                    Bound(gap, "gap > 0", True)), {"t": gap - d_min})
+            def fn(pt: dict[str, Fraction]) -> Fraction:
+                hypv = pt["gap"] - R.rule_distance(protocol, interp, params, rule_key, pt["v"], pt["vL"])
+                return pt["gap"] - params.d_min if hypv >= 0 and pt["gap"] > 0 else Fraction(0)
+            parts.append(Part("base: initial condition implies gap >= d_min", _sub(base, params, cls), "all",
+                              _static(fn, "gap - d_min at the initial time")))
+        for role, with_h in (("prove", False), ("refute", True)):
+            cl = _sub(_gap_step_claim(protocol, rule_key, interp, leader, floor, strict, with_h), params, cls)
+            parts.append(Part(f"step ({'from the theorem hypothesis' if with_h else 'invariant'})", cl, role,
+                              _step_replay(protocol, interp, params, rule_key, leader, first_move="any",
+                                           target="gap", floor=ffloor, strict=strict, hypothesis=with_h),
+                              strict=strict))
+        return parts
+    return build
+
+
+def _thm2_follower(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    margin = protocol.call("D0", interp, v=v, vL=vL, a=a_h) - protocol.call("D0", interp, v=v, vL=vL, a=a_i)
+    cl = _sub(_static_claim((v, vL), margin, C.speed_box()), params)
+
+    def fn(pt: dict[str, Fraction]) -> Fraction:
+        return (R.distance(protocol, interp, params, "D0", v=pt["v"], vL=pt["vL"], a=params.a_h)
+                - R.distance(protocol, interp, params, "D0", v=pt["v"], vL=pt["vL"], a=params.a_i))
+    return [Part("follower condition", cl, "all",
+                 _static(fn, "D0_s(vF, v, a_h) - D0_s(vF, v, a_i) with vF as 'v' and the IV's speed as 'vL'"))]
+
+
+def _thm2_iv_follows_hv(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = "single.iv.follower-iv"
+    return [*_step_parts(protocol, params, interp, rk, "a_h"), _braking_part(protocol, params, interp, rk)]
+
+
+def _thm2_d1_invariance(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = "single.iv.follower-hv"
+    return [*_step_parts(protocol, params, interp, rk, "a_i"), _braking_part(protocol, params, interp, rk)]
+
+
+def _thm2_d1_moving(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = "single.iv.follower-hv"
+    a = C.rule_braking(protocol, rk)
+    cl = C.step_invariance(protocol, rk, interp, leader_brake="a_i", any_first_move=False)
+    cl = Claim(cl.id, cl.statement + "; follower and leader still moving after the slot", cl.variables,
+               (*cl.constraints, Bound(v + a * h, "v + a h >= 0 (follower still moving)"),
+                Bound(vL + a_i * h, "vL + a_i h >= 0 (leader still moving)")), cl.margins, cl.gap_hypothesis,
+               cl.source, cl.depends_on)
+    return [Part("braking step away from standstill", _sub(cl, params), "all",
+                 _step_replay(protocol, interp, params, rk, "a_i", first_move="brake", target="distance"))]
+
+
+def _hv_no_collision(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    parts = []
+    for role, with_h in (("prove", False), ("refute", True)):
+        cl = _sub(_hv_gap_step_claim(protocol, interp, with_h), params, "hv")
+        parts.append(Part(f"step ({'rule kept at t and t+h' if with_h else 'invariant gap > 0'})", cl, role,
+                          _step_replay(protocol, interp, params, "single.hv", "a_i", first_move="any", target="gap",
+                                       strict=True, hypothesis=with_h, hv_rule=True), strict=True))
+    return parts
+
+
+def hv_braking_step_claim(protocol: Protocol, interp: Interpretation, leader: str) -> Claim:
+    """An HV keeping its rule at t (gap >= D(v, vL)) that brakes with its class's a^h_min (whatever
+    the rule's a slot says) keeps it at t+h: gap + (w - u) h >= D(u, w), u = max(0, v + a_h h)."""
+    rk = "single.hv"
+    aL = SYM[leader]
+    first = sp.Max(0, v + a_h * h)
+    hyp = C.initial_distance(protocol, rk, interp)
+    cons = (*C.speed_box(), Bound(w, "w >= 0"), Bound(w - (vL + aL * h), "w >= vL + a_L h"),
+            Bound(v_max - w, "w <= v_max"), Bound(vL + a_max * h - w, "w <= vL + a_max h"),
+            Bound(gap - hyp, "initial condition"))
+    margin = gap + (w - first) * h - C.initial_distance(protocol, rk, interp, speed=first, lead_speed=w)
+    return Claim("hv-braking-step", f"HV rule kept after braking with a_h, leader braking >= {leader}",
+                 (v, vL, gap, w), cons, {"t+h": margin}, gap_hypothesis=hyp, source="Rule for HVs in single lane")
+
+
+def _hv_realisable_for(leader: str) -> Callable[[Protocol, Params, Interpretation], list[Part]]:
+    def build(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+        cl = _sub(hv_braking_step_claim(protocol, interp, leader), params, "hv")
+        return [Part(f"HV braking with a_h, leader braking >= {leader}", cl, "all",
+                     _step_replay(protocol, interp, params, "single.hv", leader, first_move="brake",
+                                  target="distance", own_brake=params.a_h))]
+    return build
+
+
+def _prediction_sound(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = "single.iv.follower-iv"
+    cl = _sub(C.prediction_soundness(protocol, rk, interp, params.horizon, leader_brake="a_i"), params)
+
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        real = R.braking_speeds(pt["vL"], params.a_i, params, "iv", params.horizon)
+        x_real = x_pred = Fraction(0)
+        worst = None
+        for k in range(params.horizon):
+            x_real = R.step_1d(x_real, real[k], params.h)
+            x_pred = R.step_1d(x_pred, R.predicted_leader(protocol, interp, params, rk, pt["vL"], k)[1], params.h)
+            m = x_real - x_pred
+            if worst is None or m < worst[0]:
+                worst = (m, k)
+        assert worst is not None
+        return R.ReplayResult(worst[0] < 0, worst[0],
+                              f"real (braking a_i) minus predicted leader position, k={worst[1]}")
+    return [Part("prediction below every reachable leader position", cl, "all", run)]
+
+
+def _platoon_floor(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    margin = protocol.call("D0", interp, v=v, vL=v, a=a_i) - (a_i * h ** 2 / 2 + d_min)
+    cl = _sub(_static_claim((v,), margin, _speed_box_1(v)), params)
+
+    def fn(pt: dict[str, Fraction]) -> Fraction:
+        return (R.distance(protocol, interp, params, "D0", v=pt["v"], vL=pt["v"], a=params.a_i)
+                - (params.a_i * params.h ** 2 / 2 + params.d_min))
+    return [Part("steady platoon", cl, "all", _static(fn, "D0_s(v, v, a_i) - (a_i h^2/2 + d_min)"))]
+
+
+def _thm3_ds(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    margin = protocol.call("ds", interp, v=v, a=a_h) - protocol.call("D0", interp, v=v, vL=vL, a=a_h)
+    cl = _sub(_static_claim((v, vL), margin, C.speed_box()), params)
+
+    def fn(pt: dict[str, Fraction]) -> Fraction:
+        return (R.distance(protocol, interp, params, "ds", v=pt["v"], a=params.a_h)
+                - R.distance(protocol, interp, params, "D0", v=pt["v"], vL=pt["vL"], a=params.a_h))
+    return [Part("domination", cl, "all", _static(fn, "d_s(v, a_h) - D0_s(v, vL, a_h)"))]
+
+
+def _thm3_follow(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = "multi.iv.leader-hv"
+    return [*_step_parts(protocol, params, interp, rk, "a_h"), _braking_part(protocol, params, interp, rk)]
+
+
+def _lane_rule(interp: Interpretation) -> str:
+    return "single.iv.follower-iv" if interp.get("lane.a") == "iv" else "single.platoon.hv-behind"
+
+
+def _lanechange(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    rk = _lane_rule(interp)
+    parts = [_braking_part(protocol, params, interp, rk)]
+    cl = _sub(static_obstacle_claim(protocol, rk, interp, params.horizon), params)
+    a_name = protocol.rule(rk).a
+
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        a = _a(params, a_name)
+        plan = R.braking_speeds(pt["v"], a, params, "iv", params.horizon)
+        x = Fraction(0)
+        worst = None
+        for k, sp_k in enumerate(plan):
+            x = R.step_1d(x, sp_k, params.h)
+            m = pt["gap"] - x - R.distance(protocol, interp, params, "ds", v=sp_k, a=a)
+            if worst is None or m < worst[0]:
+                worst = (m, k)
+        assert worst is not None
+        hyp = pt["gap"] - R.distance(protocol, interp, params, "ds", v=pt["v"], a=a)
+        return R.ReplayResult(worst[0] < 0 and hyp >= 0, worst[0], f"c^l constraint at k={worst[1]}", hyp >= 0)
+    parts.append(Part("c^l constraint of MPC (15) under condition (ii)", cl, "all", run))
+    return parts
+
+
+SPECS: dict[str, Spec] = {s.id: s for s in (
+    Spec("d0.floor", "for all v, vL in [0, v_max]: D0_s(v, vL, a^i_min) >= d_min - a^i_min h^2/2",
+         "remark after eq. (6)", ("d0.sign",), _d0_floor),
+    Spec("thm1.braking-feasible",
+         "for all v, vL in [0, v_max] and gap >= D0_s(v, vL, a^i_min): the maximal-braking plan "
+         "u_k = max(0, v + (k+1) a^i_min h) satisfies all N constraints of MPC (5) with the leader prediction",
+         "Theorem 1 and the remark before it (MPC (5))", ("d0.sign", *PREDICTION), _thm1_braking),
+    Spec("thm1.invariance",
+         "for all v, vL, gap >= D0_s(v, vL, a^i_min), a first move u that is maximal braking or meets MPC (5)'s "
+         "k=0 constraint, and every leader speed w in [max(0, vL + a^i_min h), min(v_max, vL + a_max h)]: "
+         "gap + (w - u) h >= D0_s(u, w, a^i_min) (the initial condition holds again at t+h)",
+         "Theorem 1 (induction step of its omitted proof)", ("d0.sign", *PREDICTION), _thm1_invariance),
+    Spec("thm1.recursive-feasibility",
+         "if MPC (5) is feasible at t (rule D0_s(., ., a^i_min)), then for every feasible first move u and every "
+         "admissible leader speed w it is feasible at t+h",
+         "Theorem 1 (MPC (5))", ("d0.sign", *PREDICTION), None, custom=None),
+    Spec("thm1.no-collision",
+         "under Theorem 1's hypothesis (gap > 0 and gap >= D0_s) and MPC (5) feasible at every step, the gap stays "
+         "> 0: invariant gap > 0 under every first move meeting MPC (5)'s k=0 constraint and every admissible leader",
+         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "positive")),
+    Spec("thm1.min-gap",
+         "under Theorem 1's hypothesis and MPC (5) feasible at every step, the gap stays >= d_min (the 'safe' "
+         "reading min-gap): the hypothesis implies gap >= d_min, and gap >= d_min is invariant",
+         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "min-gap")),
+    Spec("thm2.d1-invariance",
+         "an IV followed by an HV (rule D1_s, braking a^h_min), leader of any class (braking >= a^i_min): "
+         "gap >= D1_s(v, vL) implies gap' >= D1_s(u, w) for maximal braking and for any first move meeting MPC "
+         "(5)'s k=0 constraint, and maximal braking satisfies all N constraints",
+         "Theorem 2 (ii), eq. (8)", ("d0.sign", *PREDICTION), _thm2_d1_invariance),
+    Spec("thm2.d1-invariance-moving",
+         "as thm2.d1-invariance with maximal braking, restricted to states where neither vehicle reaches "
+         "standstill within the slot (v + a^h_min h >= 0, vL + a^i_min h >= 0)",
+         "Theorem 2 (ii), eq. (8)", ("d0.sign",), _thm2_d1_moving),
+    Spec("thm2.d1-no-collision",
+         "the IV of Theorem 2 (ii) never collides with its leader: invariant gap > 0 under MPC (5) with D1_s",
+         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "positive")),
+    Spec("thm2.d1-min-gap",
+         "the IV of Theorem 2 (ii) keeps gap >= d_min: the hypothesis gap >= D1_s implies it and it is invariant",
+         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "min-gap")),
+    Spec("thm2.iv-follower-distance",
+         "for all vF, v in [0, v_max]: D0_s(vF, v, a^h_min) >= D0_s(vF, v, a^i_min), i.e. Theorem 2 (i)'s "
+         "follower-side condition implies the IV follower's own MPC (5) initial condition",
+         "Theorem 2 (i)", ("d0.sign",), _thm2_follower),
+    Spec("thm2.iv-follows-hv",
+         "an IV (rule D0_s(., ., a^i_min)) following an HV (braking >= a^h_min): the initial condition is "
+         "invariant under maximal braking and any first move meeting the k=0 constraint, and maximal braking is "
+         "feasible", "Theorem 2, 'lesser acceleration passed on'", ("d0.sign", *PREDICTION), _thm2_iv_follows_hv),
+    Spec("hv.rule-no-collision",
+         "an HV that keeps gap > D0_s(v, vL, a^h_min) at every step, behind a leader of any class, never "
+         "collides: gap > 0 and the rule at t+h imply gap' > 0", "Rule for HVs in single lane traffic",
+         ("d0.sign",), _hv_no_collision),
+    Spec("hv.rule-realisable",
+         "an HV with gap >= D0_s(v, vL, a^h_min) that brakes with a^h_min keeps gap' >= D0_s(u, w, a^h_min) "
+         "for every admissible speed w of a leader of any class (braking >= a^i_min)",
+         "Rule for HVs in single lane traffic; Theorem 2", ("d0.sign",), _hv_realisable_for("a_i")),
+    Spec("hv.rule-realisable-hv-leader",
+         "as hv.rule-realisable, for an HV behind an HV (leader braking >= a^h_min)",
+         "Rule for HVs in single lane traffic; 'By Theorem 1, we have safety if HVs follow the designed rule when "
+         "their lead vehicle is also an HV'", ("d0.sign",), _hv_realisable_for("a_h")),
+    Spec("mpc.prediction-sound",
+         "for all vL in [0, v_max]: after k+1 slots the leader position predicted by MPC (5) is at most the "
+         "position of a leader braking as hard as any vehicle can (a^i_min), k = 0..N-1",
+         "MPC (5) leader prediction", PREDICTION, _prediction_sound),
+    Spec("platoon.spacing-floor",
+         "for a steady platoon (v = vL in [0, v_max]) the MPC (5) distance D0_s(v, v, a^i_min) is at least the "
+         "printed bound a_min h^2/2 + d_min", "Section II.C, after Table I", ("d0.sign",), _platoon_floor),
+    Spec("thm3.ds-dominates-d0", "for all v, vL in [0, v_max]: d_s(v, a^h_min) >= D0_s(v, vL, a^h_min)",
+         "proof of Theorem 3", ("d0.sign", "ds.dmin"), _thm3_ds),
+    Spec("thm3.iv-follows-hv-ds",
+         "an IV following an HV (braking >= a^h_min) at d_s(v, a^h_min) (rule multi.iv.leader-hv): the initial "
+         "condition is invariant under maximal braking and any first move meeting the k=0 constraint, and "
+         "maximal braking is feasible", "Theorem 3; following protocol (i)",
+         ("ds.dmin", *PREDICTION), _thm3_follow),
+    Spec("lemma2.condition",
+         "Lemma 2: for every speed v in [0, v_max] satisfying its condition (d_s > 3 W_l/sqrt 2 and eq. (16)), "
+         "the bound v/a_min is a positive time, and eq. (16) is dimensionally consistent",
+         "Lemma 2, eq. (16)", ("lemma2.sign", "lemma2.cos", "lane.a", "ds.dmin"), None),
+    Spec("lanechange.conditions",
+         "conditions (i)-(ii) of the lane change protocol imply a non-empty velocity region of MPC (15): the "
+         "maximal-braking plan meets MPC (5)'s constraints w.r.t. c^j and MPC (15)'s constraints w.r.t. c^l "
+         "(the angular region, built as in ref. [3], is not decided)",
+         "Lane change protocol (i)-(ii); Lemma 1", ("lane.a", "d0.sign", "ds.dmin"), _lanechange),
+    Spec("fig4.initial-condition",
+         "Section IV, Fig. 4: all vehicles at 5 m/s, 5 m apart, satisfy the initial conditions of Theorem 2 for "
+         "every pair of vehicle classes", "Section IV", ("platoon.hv-behind",), None),
+    Spec("fig4.platoon-spacing",
+         "Section IV, Fig. 4: platoons at 5 m/s with intra-platoon spacing 2.5 m satisfy the distance the rule "
+         "table asks of every member (tail followed by an HV: D1_s)", "Section IV", ("platoon.hv-behind",), None),
+    Spec("fig5.initial-condition",
+         "Section IV, Fig. 5: vehicles at 10 m/s and 17 m apart satisfy the multi-lane following protocol and the "
+         "HV rule (the hypotheses of Theorem 4) for every pair of vehicle classes in a lane", "Section IV",
+         ("multi.hv-distance", "ds.dmin"), None),
+)}

@@ -1,0 +1,215 @@
+"""Obligations decided by a dedicated exact argument rather than one generic Claim.
+
+* ``thm1.recursive-feasibility``: the extremality lemma (every MPC (5) margin is non-increasing
+  in every planned speed because the distance is non-decreasing in the own speed, decided
+  exactly) reduces feasibility to feasibility of the maximal-braking plan; a counterexample is a
+  concrete chain (state feasible at t via an exhibited plan, a feasible first move, an admissible
+  leader speed, and maximal braking failing at t+h), searched over exact rational states with the
+  worst (smallest feasible) gap, and replayed.
+* ``lemma2.condition``: the sign of the printed time bound and the dimensions of eq. (16).
+* ``fig4.*`` / ``fig5.initial-condition``: finite exact checks of the rule table at the
+  simulation starts of Section IV.
+"""
+
+from __future__ import annotations
+
+import itertools
+from fractions import Fraction
+from typing import Any
+
+import sympy as sp
+
+from .. import claims as C
+from ..dims import dimension
+from ..errors import DimensionError
+from ..interpretations import Interpretation
+from ..params import Params, fstr
+from ..protocol import Protocol
+from ..verdict import ObligationResult, Verdict
+from ..vocabulary import SYM
+from . import replay as R
+from .decide import decide
+from .obligations import PREDICTION, Spec, monotone_claim
+
+
+def deps(spec: Spec, protocol: Protocol) -> tuple[str, ...]:
+    if spec.id == "thm1.recursive-feasibility":
+        return tuple(d for d in ("d0.sign", *protocol.prediction_dependencies()) if d != "lead.accel")
+    if spec.id == "lemma2.condition":
+        return ("lemma2.sign", "lemma2.cos", "lane.a")
+    return spec.deps
+
+
+def run(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> ObligationResult:
+    fn = {"thm1.recursive-feasibility": _recursive, "lemma2.condition": _lemma2,
+          "fig4.initial-condition": _fig4_start, "fig4.platoon-spacing": _fig4_platoon,
+          "fig5.initial-condition": _fig5}[spec.id]
+    verdict, reason, evidence, cx, dims = fn(protocol, params, interp)
+    if cx is not None:
+        cx = {**cx, "params": params.to_dict()}
+    return ObligationResult(spec.id, spec.claim, interp.to_dict(), verdict, reason, evidence, cx, dims, "prove")
+
+
+# -- recursive feasibility ---------------------------------------------------------------------------
+
+def _grid(vmax: Fraction, a: Fraction, h: Fraction, N: int, lead: bool) -> list[Fraction]:
+    """Exact speeds to search [m/s]: rest, the clipping breakpoints of the horizon, cruise speeds."""
+    pts = [Fraction(0), -a * h / 2, Fraction(5), vmax]
+    if lead:
+        pts += [-a * h, -(N + 1) * a * h, -(N + 2) * a * h]
+    return sorted({p for p in pts if 0 <= p <= vmax})
+
+
+def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    rk = "single.iv.follower-iv"
+    mono = decide(monotone_claim(protocol, rk, interp).substituted(params.subs("iv")))
+    a = params.a_i
+    h, N, vc = params.h, params.horizon, params.iv
+    subs = params.subs("iv")
+    names = ["v", "vL", "gap"]
+    from ..compile import exact_function
+    vmax = vc.v_max
+    plan_syms = [sp.Symbol(f"p{k}", real=True) for k in range(N)]
+    hm = C.horizon_margins(protocol, rk, interp, N, plan=plan_syms)
+    hm_fn = {k: exact_function(m.xreplace(subs), [*names, *map(str, plan_syms)]) for k, m in hm.items()}
+    bf = C.braking_feasible(protocol, rk, interp, N)
+    bf_fn = [exact_function(m.xreplace(subs), names) for m in bf.margins.values()]
+    checked = 0
+    evidence: dict[str, Any] = {"extremality_lemma": mono.summary(),
+                                "method": "exact search over rational states with the smallest feasible gap"}
+    for vv, vl in itertools.product(_grid(vmax, a, h, N, False), _grid(vmax, a, h, N, True)):
+        own = R.speed_bounds(vv, a, vc.a_max, vmax, h)
+        lead = R.speed_bounds(vl, a, vc.a_max, vmax, h)
+        for uu, ww in itertools.product(sorted({own.lower, own.upper}), sorted({lead.lower, lead.upper})):
+            plan = [uu, *R.braking_speeds(uu, a, params, "iv", N - 1)]
+            # smallest gap with the plan (u, then maximal braking) feasible at t (claims' margins)
+            lows = [-Fraction(hm_fn[k](vv, vl, 0, *plan)) for k in hm_fn]
+            g = max(lows)
+            checked += 1
+            g1 = g + (ww - uu) * h
+            if min(Fraction(f(uu, ww, g1)) for f in bf_fn) >= 0:  # claims' margins: braking feasible at t+h
+                continue
+            nxt = R.horizon(protocol, interp, params, rk, uu, ww, g1)  # independent replay
+            if not nxt.violated:
+                continue
+            now = R.horizon(protocol, interp, params, rk, vv, vl, g, first=uu)
+            if now.margin < 0 or not (own.lower <= uu <= own.upper and lead.lower <= ww <= lead.upper):
+                continue
+            cx = {"state": {"v": fstr(vv), "vL": fstr(vl), "gap": fstr(g)},
+                  "actions": {"first_move_u": fstr(uu), "leader_w": fstr(ww),
+                              "plan_at_t": [fstr(x) for x in plan]},
+                  "margin_label": nxt.detail, "margin": fstr(nxt.margin),
+                  "replay": {"t": now.to_dict(), "t+h": nxt.to_dict()}, "replayed": True}
+            if mono.status != "proved":
+                return (Verdict.UNKNOWN, "maximal braking fails at t+h, but the extremality lemma is not proved "
+                        f"({mono.reason}), so another plan may be feasible", evidence, None, True)
+            return (Verdict.REFUTED, "MPC (5) is feasible at t (plan exhibited, smallest horizon margin "
+                    f"{fstr(now.margin)}) but at t+h maximal braking violates a constraint by {fstr(nxt.margin)} m, "
+                    "so by the extremality lemma no plan is feasible", evidence, cx, True)
+    evidence["states_checked"] = checked
+    return (Verdict.UNKNOWN, f"no counterexample among {checked} exact states (worst gap); the exact method does not "
+            "cover the N-fold disjunction of the feasibility hypothesis", evidence, None, True)
+
+
+# -- Lemma 2 -----------------------------------------------------------------------------------------
+
+def _lemma2(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    v, h, W = SYM["v"], SYM["h"], SYM["W"]
+    a = SYM["a_i"] if interp.get("lane.a") == "iv" else SYM["a_h"]
+    ds = protocol.call("ds", interp, v=v, a=a)
+    arg = ds / h if interp.get("lemma2.cos") == "literal" else ds / (ds ** 2 / (3 * W))
+    cond16 = ds ** 2 * (1 - sp.cos(arg)) - 3 * W ** 2
+    T = v / a if interp.get("lemma2.sign") == "literal" else -v / a
+    problems = []
+    for label, e in (("eq. (16)", cond16), ("d_s > 3 W/sqrt(2)", ds - 3 * W / sp.sqrt(2)), ("T bound", T)):
+        try:
+            dimension(e, field=label)
+        except DimensionError as exc:
+            problems.append(f"{label}: {exc.message}")
+    subs = params.subs("iv")
+    evidence: dict[str, Any] = {"eq16": sp.sstr(cond16), "T": sp.sstr(T), "dimension_problems": problems}
+    # T is positive iff v > 0 (a < 0): is v = 0 excluded by the condition d_s > 3 W/sqrt 2?
+    ds0 = ds.xreplace({v: 0}).xreplace(subs)
+    thr2 = (3 * W) ** 2 / 2
+    excl0 = bool(ds0 < 0 or ds0 ** 2 <= thr2.xreplace(subs))  # exact rational comparison
+    vmax = params.iv.v_max
+    Tval = T.xreplace(subs).xreplace({v: sp.Rational(vmax.numerator, vmax.denominator)})
+    dsv = ds.xreplace(subs).xreplace({v: sp.Rational(vmax.numerator, vmax.denominator)})
+    cond_a = bool(dsv > 0 and dsv ** 2 > thr2.xreplace(subs))
+    c16 = cond16.xreplace(subs).xreplace({v: sp.Rational(vmax.numerator, vmax.denominator)})
+    c16_true = bool(sp.N(c16, 50) > 0) if not problems else None
+    evidence.update({"v=0 excluded by the condition": excl0, "T(v_max)": sp.sstr(Tval),
+                     "condition at v_max": {"d_s > 3W/sqrt2": cond_a, "eq16 (50 digits)": c16_true}})
+    dims = not problems
+    if interp.get("lemma2.sign") == "literal":
+        if cond_a and (c16_true or c16_true is None) and Tval < 0:
+            cx = {"state": {"v": fstr(vmax)}, "margin_label": "T = v/a_min", "margin": sp.sstr(Tval),
+                  "replay": {"T": sp.sstr(Tval), "condition d_s > 3W/sqrt2": cond_a, "eq16": c16_true},
+                  "replayed": True}
+            return (Verdict.REFUTED, f"at v = v_max the condition holds but the bound v/a_min = {Tval} s is negative",
+                    evidence, cx, dims)
+    else:
+        if not excl0:
+            return (Verdict.UNKNOWN, "v = 0 is not excluded by the condition; T = 0 there", evidence, None, dims)
+        if problems:
+            return (Verdict.UNKNOWN, "-v/a_min > 0 whenever the condition holds (v = 0 is excluded exactly), but "
+                    "eq. (16) is dimensionally inconsistent under this reading: " + "; ".join(problems),
+                    evidence, None, dims)
+        return (Verdict.PROVED, "the condition excludes v = 0 (exact: d_s(0)^2 <= 9 W^2/2), so -v/a_min > 0; "
+                "eq. (16) is dimensionally consistent. That -v/a_min bounds T_min from above relies on ref. [3] and "
+                "is not decided", evidence, None, dims)
+    return (Verdict.UNKNOWN, "no state found where the condition holds", evidence, None, dims)
+
+
+# -- Section IV starts ---------------------------------------------------------------------------------
+
+def _pair_checks(protocol: Protocol, params: Params, interp: Interpretation, speed: Fraction, spacing: Fraction,
+                 keys: list[tuple[str, str]]) -> tuple[Any, ...]:
+    rows = []
+    worst: tuple[Fraction, str] | None = None
+    for label, rk in keys:
+        d = R.rule_distance(protocol, interp, params, rk, speed, speed)
+        m = spacing - d
+        rows.append({"pair": label, "rule": rk, "distance": fstr(d), "spacing": fstr(spacing), "margin": fstr(m)})
+        if worst is None or m < worst[0]:
+            worst = (m, label)
+    assert worst is not None
+    ev = {"speed": fstr(speed), "checks": rows}
+    if worst[0] < 0:
+        cx = {"state": {"v": fstr(speed), "vL": fstr(speed), "gap": fstr(spacing)}, "margin_label": worst[1],
+              "margin": fstr(worst[0]), "replay": rows, "replayed": True}
+        return (Verdict.REFUTED, f"{worst[1]}: spacing {spacing} m is below the required distance by "
+                f"{fstr(-worst[0])} m", ev, cx, True)
+    return (Verdict.PROVED, f"every pair satisfies its rule (smallest margin {fstr(worst[0])} m, {worst[1]})", ev,
+            None, True)
+
+
+def _single_keys(protocol: Protocol, interp: Interpretation) -> list[tuple[str, str]]:
+    plat = protocol.rule_key("single", "iv", "iv", "iv", interp, platoon_with_hv_behind=True)
+    return [("IV behind a vehicle, followed by an IV", "single.iv.follower-iv"),
+            ("IV followed by an HV (Theorem 2 (ii))", "single.iv.follower-hv"),
+            ("HV behind a vehicle (HV rule)", "single.hv"),
+            ("platoon member of a platoon followed by an HV", plat)]
+
+
+def _fig4_start(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    keys = _single_keys(protocol, interp)
+    # Theorem 2 (i)/(ii) follower side: x - x^Follow >= D0_s(vF, v, a_h) is the HV rule row
+    return _pair_checks(protocol, params, interp, Fraction(5), Fraction(5), keys)
+
+
+def _fig4_platoon(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    keys = [("platoon member followed by an IV", "single.iv.follower-iv"),
+            ("platoon tail followed by an HV (Theorem 2 (ii))", "single.iv.follower-hv"),
+            ("platoon member of a platoon followed by an HV",
+             protocol.rule_key("single", "iv", "iv", "iv", interp, platoon_with_hv_behind=True))]
+    return _pair_checks(protocol, params, interp, Fraction(5), Fraction(5, 2), keys)
+
+
+def _fig5(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    keys = [("IV following an IV", "multi.iv.leader-iv"), ("IV following an HV", "multi.iv.leader-hv"),
+            ("HV in state free/wait following any vehicle", "multi.hv")]
+    return _pair_checks(protocol, params, interp, Fraction(10), Fraction(17), keys)
+
+
+__all__ = ["PREDICTION", "deps", "run"]
