@@ -38,6 +38,7 @@ class Settings:
     certify_depth: int = 4
     short_scenarios: bool = True
     stages: tuple[str, ...] = STAGES
+    workers: int = 2
 
     def to_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
@@ -77,11 +78,6 @@ def default_out_dir(protocol: Protocol, params: Params) -> Path:
     return Path("reports") / f"{protocol.id}-{params.name}"
 
 
-def _stage_line(name: str, seconds: float, note: str) -> None:
-    if sys.stderr.isatty():
-        sys.stderr.write(f"  [{name:9s}] {seconds:6.1f} s  {note}\n")
-
-
 def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | None = None,
                  interpretation: Interpretation | None = None, settings: Settings | None = None,
                  progress: Callable[[str], None] | None = None) -> ReportResult:
@@ -96,16 +92,11 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
         sections: list[Section] = []
         repairs: list[str] = []
         seconds: dict[str, float] = {}
-        for name in settings.stages:
-            if progress:
-                progress(name)
-            t0 = time.perf_counter()
-            outcome = stages.run_stage(name, protocol, params, interpretation, settings, tmp)
-            seconds[name] = time.perf_counter() - t0
+        for name, (outcome, secs) in _run_stages(protocol, params, interpretation, settings, tmp, progress).items():
+            seconds[name] = secs
             rows += outcome.rows
             sections += outcome.sections
             repairs += outcome.repairs
-            _stage_line(name, seconds[name], outcome.note)
         summary = summary_sentences(rows)
         counts: dict[str, int] = {}
         for r in rows:
@@ -127,6 +118,67 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return ReportResult(out, rows, summary, counts, seconds, doc)
+
+
+def _timed_stage(name: str, protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
+                 root: Path) -> tuple[stages.StageOutcome, float]:
+    t0 = time.perf_counter()
+    outcome = stages.run_stage(name, protocol, params, interp, settings, root)
+    return outcome, time.perf_counter() - t0
+
+
+def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings, root: Path,
+                progress: Callable[[str], None] | None) -> dict[str, tuple[stages.StageOutcome, float]]:
+    """Run the stages (on ``settings.workers`` processes) and return them in stage order.
+
+    Stages write into disjoint sub-folders of *root*, so running them side by side is safe; the
+    result does not depend on the order in which they finish.
+    """
+    names = [n for n in STAGES if n in settings.stages]
+    done: dict[str, tuple[stages.StageOutcome, float]] = {}
+    bar = _Bar(names) if sys.stderr.isatty() else None
+    if settings.workers <= 1 or len(names) <= 1:
+        for name in names:
+            if progress:
+                progress(name)
+            done[name] = _timed_stage(name, protocol, params, interp, settings, root)
+            if bar:
+                bar.finish(name, done[name][1])
+    else:
+        import concurrent.futures as cf
+        import multiprocessing
+
+        # the longest stage first, the others queue behind on the second worker
+        order = sorted(names, key=lambda n: 0 if n == "prove" else 1)
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=settings.workers, mp_context=ctx) as pool:
+            futures = {pool.submit(_timed_stage, n, protocol, params, interp, settings, root): n for n in order}
+            for fut in cf.as_completed(futures):
+                name = futures[fut]
+                done[name] = fut.result()
+                if bar:
+                    bar.finish(name, done[name][1])
+    if bar:
+        bar.close()
+    return {n: done[n] for n in names}
+
+
+class _Bar:
+    """A rich progress display: one line per stage, ticked when it finishes."""
+
+    def __init__(self, names: list[str]) -> None:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                                 transient=False)
+        self.progress.start()
+        self.tasks = {n: self.progress.add_task(f"report: {n}", total=1) for n in names}
+
+    def finish(self, name: str, seconds: float) -> None:
+        self.progress.update(self.tasks[name], completed=1, description=f"report: {name} ({seconds:.1f} s)")
+
+    def close(self) -> None:
+        self.progress.stop()
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:

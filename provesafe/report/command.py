@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +19,8 @@ def _settings(args: argparse.Namespace) -> Settings:
                              hint=f"Stages: {', '.join(STAGES)}.")
     return Settings(seed=args.seed, hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
                     certify_cells=positive_int("--cells", args.cells, maximum=4096),
-                    short_scenarios=not args.full_scenarios, stages=stages)
-
-
-def _progress(name: str) -> None:
-    if sys.stderr.isatty():
-        sys.stderr.write(f"provesafe report: {name} ...\n")
+                    short_scenarios=not args.full_scenarios, stages=stages,
+                    workers=positive_int("--workers", args.workers, maximum=64))
 
 
 def run_report(args: argparse.Namespace) -> int:
@@ -36,7 +31,7 @@ def run_report(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out and len(common.params) == 1 else (
             Path(args.out) / f"{common.protocol.id}-{params.name}" if args.out else default_out_dir(common.protocol, params))
         res = build_report(common.protocol, params, out_dir=out, interpretation=common.interpretation,
-                           settings=settings, progress=_progress)
+                           settings=settings)
         results.append(res)
     payload: dict[str, Any] = {"reports": [{"out": str(r.out_dir), "counts": r.counts, "summary": r.summary,
                                             "seconds": {k: round(v, 2) for k, v in r.seconds.items()}}
@@ -85,6 +80,7 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--stages", default=None, help=f"comma-separated subset of {','.join(STAGES)}")
     p.add_argument("--full-scenarios", action="store_true", help="run the full Fig. 4 / Fig. 5 scenarios")
+    p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
 
 
 def register(sub: Any) -> None:

@@ -96,27 +96,42 @@ def hunt_stage(protocol: Protocol, params: Params, interp: Interpretation | None
 
 
 def hunt_rows(res: Any, root: Path) -> StageOutcome:
+    """Rows of a HuntResult: ``refuted`` for an exactly replayed violation, else ``unknown`` with how much
+    was searched (the hunter never says safe)."""
+    info = res.to_dict()
+    reading = Interpretation.parse(info.get("interpretation", "default")).to_dict()
     rows: list[Row] = []
-    info = res.to_dict() if hasattr(res, "to_dict") else dict(res)
-    props = info.get("properties") or {}
-    for prop, p in sorted(props.items()):
-        found = p.get("violations", [])
-        if found:
-            first = found[0]
-            path = first.get("file", "")
-            rel = Path(path).resolve().relative_to(root.resolve()).as_posix() if path and Path(path).resolve().is_relative_to(root.resolve()) else path
-            rows.append(Row("hunt", f"hunt.{prop}", f"no run of the simulator violates '{prop}'", p.get("interpretation", {}),
-                            "refuted", f"{len(found)} violation(s), exactly replayed; first at step {first.get('step')} "
-                            f"with margin {first.get('margin')}", rel))
+    figures: list[Figure] = []
+    for prop, p in sorted(info.get("properties", {}).items()):
+        claim = f"no simulated run from the theorems' hypotheses violates '{prop}'"
+        searched = (f"{p.get('examples', 0)} examples, {p.get('simulations', 0)} simulations, "
+                    f"{p.get('slots', 0):,} slots")
+        rel = ""
+        if p.get("file"):
+            f = Path(p["file"]).resolve()
+            if f.is_relative_to(root.resolve()):
+                rel = f.relative_to(root.resolve()).as_posix()
+                png = f.with_suffix(".png")
+                if png.exists():
+                    figures.append(Figure(png.relative_to(root.resolve()).as_posix(),
+                                          f"hunt: counterexample to '{prop}' ({f.name})"))
+        if p.get("status") in ("new", "known"):
+            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "refuted",
+                            f"violation replayed exactly: {p.get('message', '')} (found after {searched})", rel))
+        elif p.get("status") == "float-only":
+            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "unknown",
+                            f"a float run violated it but the exact replay did not confirm it; {searched}"))
         else:
-            rows.append(Row("hunt", f"hunt.{prop}", f"no run of the simulator violates '{prop}'", p.get("interpretation", {}),
-                            "unknown", f"searched {p.get('examples', 0)} examples ({p.get('slots', 0)} slots), "
-                            f"best margin {p.get('best_margin')}; found nothing (a search, not a proof)"))
-    figures = [Figure(Path(f).relative_to(root).as_posix(), "counterexample trace")
-               for f in info.get("figures", []) if Path(f).exists() and Path(f).resolve().is_relative_to(root.resolve())][:6]
-    text = (f"Hunting ran {info.get('examples', 0)} examples in phases {', '.join(info.get('phases', []))}. "
-            "A found violation is written only after an exact rational replay reproduces it.")
-    return StageOutcome(rows, [Section("hunt: adversarial search", text, figures)], note=text[:80])
+            best = p.get("best_margin")
+            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "unknown",
+                            f"no violation found in {searched}; smallest margin reached "
+                            f"{'n/a' if best is None else f'{best:.6g} m'} (a bounded search, not a proof)"))
+    text = (f"Hypothesis searched {info.get('simulations', 0)} simulations ({info.get('slots', 0):,} slots; "
+            f"seed {info.get('seed')}, at most {info.get('max_examples')} examples per property, scenario kinds "
+            f"{', '.join(info.get('scenario_kinds', []))}), targeting the smallest margin and shrinking what it "
+            "found. A violation is written only after an exact rational replay reproduces it.")
+    return StageOutcome(rows, [Section("hunt: adversarial search through the simulator", text, figures[:6])],
+                        note=text[:80])
 
 
 # -- scenarios ---------------------------------------------------------------------------------
