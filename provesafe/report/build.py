@@ -97,6 +97,7 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
             rows += outcome.rows
             sections += outcome.sections
             repairs += outcome.repairs
+        repairs += _repairs(protocol, params, rows)
         summary = summary_sentences(rows)
         counts: dict[str, int] = {}
         for r in rows:
@@ -118,6 +119,36 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return ReportResult(out, rows, summary, counts, seconds, doc)
+
+
+REPAIRED = {"lmk": "lmk-repaired"}
+
+
+def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:
+    """For a protocol with a shipped repaired variant: which refuted obligations its committed report decides."""
+    repaired = REPAIRED.get(protocol.id)
+    if not repaired:
+        return []
+    path = Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
+    refuted = sorted({r.id for r in rows if r.verdict == "refuted" and r.engine == "prove"})
+    lines = [f"The shipped variant `{repaired}` (provesafe/data/variants/{repaired}.toml) is a candidate minimal "
+             "strengthening built from these findings: D0_s and D1_s with floors d_min - a h^2/2, the sign of D1_s's "
+             "(a_h - a_i) term flipped, and the leader predicted with a^i_min."]
+    if not path.exists() or not refuted:
+        return lines
+    import json
+
+    other = json.loads(path.read_text())
+    verdict: dict[str, set[str]] = {}
+    for r in other.get("verdicts", []):
+        if r["engine"] == "prove":
+            verdict.setdefault(r["id"], set()).add(r["verdict"])
+    fixed = [i for i in refuted if verdict.get(i) and verdict[i] <= {"proved", "certified"}]
+    still = [i for i in refuted if verdict.get(i) and "refuted" in verdict[i]]
+    lines.append(f"In its committed report ({path.parent.as_posix()}/), the same engines prove " +
+                 (", ".join(f"`{i}`" for i in fixed) if fixed else "none") + " of the obligations refuted here"
+                 + (f"; still refuted there: {', '.join(f'`{i}`' for i in still)}." if still else "."))
+    return lines
 
 
 def _timed_stage(name: str, protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,

@@ -41,8 +41,32 @@ def run_report(args: argparse.Namespace) -> int:
         text.append(f"report written to {r.out_dir}/index.html")
         text += [f"  - {line}" for line in r.summary]
         text.append("  verdicts: " + ", ".join(f"{n} {k}" for k, n in r.counts.items()))
+    if args.update_readme:
+        update_readme(Path(args.update_readme), results[0])
     emit(common.fmt, payload, "\n".join(text))
     return EXIT_REFUTED if any(r.refuted for r in results) else EXIT_OK
+
+
+START, END = "<!-- summary:start -->", "<!-- summary:end -->"
+
+
+def update_readme(path: Path, result: Any) -> None:
+    """Replace the block between the summary markers of *path* by the report's summary and counts."""
+    from ..verdict import write_atomic
+
+    text = path.read_text(encoding="utf-8")
+    if START not in text or END not in text:
+        raise UsageError("has no summary markers", field="--update-readme", value=str(path),
+                         hint=f"Add the lines {START} and {END} where the summary belongs.")
+    rel = result.out_dir.as_posix()
+    lines = [START, f"From the committed report [`{rel}/`]({rel}/report.md) "
+             f"(open `{rel}/index.html` for the full page):", ""]
+    lines += [f"- {line}" for line in result.summary]
+    lines += ["", "| verdict | rows |", "|---|---|"] + [f"| {k} | {n} |" for k, n in result.counts.items()]
+    lines.append(END)
+    head, rest = text.split(START, 1)
+    _, tail = rest.split(END, 1)
+    write_atomic(path, head + "\n".join(lines) + tail)
 
 
 def run_audit(args: argparse.Namespace) -> int:
@@ -80,6 +104,7 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--stages", default=None, help=f"comma-separated subset of {','.join(STAGES)}")
     p.add_argument("--full-scenarios", action="store_true", help="run the full Fig. 4 / Fig. 5 scenarios")
+    p.add_argument("--update-readme", metavar="FILE", default=None, help=argparse.SUPPRESS)
     p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
 
 

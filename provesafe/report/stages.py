@@ -99,7 +99,7 @@ def hunt_rows(res: Any, root: Path) -> StageOutcome:
     """Rows of a HuntResult: ``refuted`` for an exactly replayed violation, else ``unknown`` with how much
     was searched (the hunter never says safe)."""
     info = res.to_dict()
-    reading = Interpretation.parse(info.get("interpretation", "default")).to_dict()
+    reading = Interpretation.parse(info.get("interpretation", "default")).to_dict() or {"all ambiguities": "default"}
     rows: list[Row] = []
     figures: list[Figure] = []
     for prop, p in sorted(info.get("properties", {}).items()):

@@ -1,0 +1,87 @@
+"""Reports: the folder is written atomically, verdicts are deterministic, the committed report is current."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from provesafe.params import load_params
+from provesafe.protocols import get_protocol
+from provesafe.report.build import Settings, build_report
+from provesafe.report.verdicts import SCHEMA
+
+ROOT = Path(__file__).resolve().parents[2]
+COMMITTED = ROOT / "reports" / "lmk-paper"
+SMALL = Settings(seed=0, hunt_examples=8, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1)
+
+
+def test_small_report_has_every_file(tmp_path: Path) -> None:
+    """A report folder holds index.html, report.md, verdicts.json and figures/."""
+    res = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "r", settings=SMALL)
+    for name in ("index.html", "report.md", "verdicts.json", "figures"):
+        assert (res.out_dir / name).exists()
+    doc = json.loads((res.out_dir / "verdicts.json").read_text())
+    assert SCHEMA == doc["schema"]
+    assert doc["verdicts"], "a report without verdict rows"
+    assert "<html" in (res.out_dir / "index.html").read_text()
+
+
+def test_two_runs_give_the_same_verdicts(tmp_path: Path) -> None:
+    """Runs are deterministic for a seed: the same verdicts.json twice."""
+    a = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "a", settings=SMALL)
+    b = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "b", settings=SMALL)
+    assert (a.out_dir / "verdicts.json").read_text() == (b.out_dir / "verdicts.json").read_text()
+
+
+def test_interrupted_report_leaves_the_old_one(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run that fails half-way leaves the previous report untouched and no temporary folder."""
+    out = tmp_path / "r"
+    build_report(get_protocol("lmk"), load_params("paper"), out_dir=out, settings=SMALL)
+    before = (out / "verdicts.json").read_text()
+    from provesafe.report import build
+
+    def boom(*args: object, **kwargs: object) -> str:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(build, "render_html", boom)
+    with pytest.raises(KeyboardInterrupt):
+        build_report(get_protocol("lmk"), load_params("paper"), out_dir=out, settings=SMALL)
+    assert before == (out / "verdicts.json").read_text()
+    assert ["r"] == sorted(p.name for p in tmp_path.iterdir())
+
+
+def test_committed_report_matches_committed_proofs() -> None:
+    """The committed report's prove rows agree with the committed proofs/ results."""
+    doc = json.loads((COMMITTED / "verdicts.json").read_text())
+    proofs = json.loads((ROOT / "proofs" / "lmk" / "paper" / "results.json").read_text())
+    expected = sorted((o["id"], json.dumps(o["interpretation"], sort_keys=True), o["verdict"])
+                      for o in proofs["obligations"])
+    actual = sorted((r["id"], json.dumps(r["interpretation"], sort_keys=True), r["verdict"])
+                    for r in doc["verdicts"] if r["engine"] == "prove")
+    assert expected == actual
+
+
+def test_readme_shows_the_committed_summary() -> None:
+    """The README's summary block is the committed report's summary."""
+    doc = json.loads((COMMITTED / "verdicts.json").read_text())
+    readme = (ROOT / "README.md").read_text()
+    for line in doc["summary"]:
+        assert line in readme
+
+
+@pytest.mark.slow
+def test_fresh_report_reproduces_the_committed_verdicts(tmp_path: Path) -> None:
+    """`provesafe report` run afresh gives the committed verdicts.json (same settings)."""
+    committed = json.loads((COMMITTED / "verdicts.json").read_text())
+    cmd = [sys.executable, "-m", "provesafe.cli", "report", "--out", str(tmp_path / "r")]
+    s = committed["settings"]
+    cmd += ["--seed", str(s["seed"]), "--hunt-budget", str(s["hunt_examples"]), "--cells", str(s["certify_cells"])]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    subprocess.run(cmd, check=False, env=env, timeout=1800)
+    fresh = json.loads((tmp_path / "r" / "verdicts.json").read_text())
+    assert committed["verdicts"] == fresh["verdicts"]
