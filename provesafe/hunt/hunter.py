@@ -29,7 +29,7 @@ from ..protocol import Protocol
 from ..sim.api import PROPERTIES, Trace
 from .counterexample import Counterexample, Found, ReplayResult, check_exact, first_violation, write_counterexample
 from .phases import ReplayPhase, replay_stored
-from .score import guides, property_scores, violated
+from .score import batch_guides, batch_scores, guides, property_scores
 from .strategies import KINDS, Case, HypothesisChooser, ScenarioSpace
 
 DEFAULT_PROPERTIES = ("collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule")
@@ -47,6 +47,75 @@ def simulate(case: Case, protocol: Protocol, interp: Interpretation, *, exact: b
 
 
 @dataclass
+class Evaluation:
+    """One float screening run of a case: per-property scores [m] and search guides, the properties
+    its monitors saw violated, and which path ran it (``batch``: ``provesafe.sim.batch``;
+    ``reference``: ``provesafe.sim.run``). Screening only: a violation counts once the exact replay
+    confirms it."""
+
+    case: Case
+    path: str
+    scores: dict[str, float]
+    guides: dict[str, float]
+    violated: frozenset[str]
+    trace: Trace | None = None
+
+    def violates(self, prop: str) -> bool:
+        return prop in self.violated
+
+
+def batchable(case: Case) -> bool:
+    """The case's kind and IV choice run on the batch path (solver-free choices, single lane)."""
+    from ..sim.batch import supports
+
+    return supports(case.scenario)
+
+
+def evaluate_reference(case: Case, protocol: Protocol, interp: Interpretation) -> Evaluation:
+    """Screen a case on the reference simulator (float mode)."""
+    trace = simulate(case, protocol, interp)
+    return Evaluation(case, "reference", property_scores(trace, case.params, interp),
+                      guides(trace, case.params, interp), frozenset(v.property for v in trace.violations), trace)
+
+
+def evaluate_many(cases: Sequence[Case], protocol: Protocol, interp: Interpretation, *,
+                  batch: bool = True) -> list[Evaluation | None]:
+    """Screen the batchable *cases* together on the batch path (grouped by params); the others are
+    left as None for the caller to run on the reference simulator (``evaluate_reference``) when it
+    needs them. batch=False: every entry is None."""
+    from ..sim.batch import run_batch
+
+    out: list[Evaluation | None] = [None] * len(cases)
+    if not batch:
+        return out
+    by_params: dict[int, list[int]] = {}
+    for k, case in enumerate(cases):
+        if batchable(case):
+            by_params.setdefault(id(case.params), []).append(k)
+    for idx in by_params.values():
+        p = cases[idx[0]].params
+        res = run_batch([cases[k].scenario for k in idx], protocol, p, interp)
+        for k, o in zip(idx, res.outcomes, strict=True):
+            out[k] = Evaluation(cases[k], "batch", batch_scores(o, p, interp), batch_guides(o, p, interp),
+                                frozenset(o.first), None)
+    return out
+
+
+SINGLE_CASE_BATCH_CHOICES = ("max-feasible",)
+"""IV choices for which ONE case runs faster on the batch path than on the reference engine (measured in
+benchmarks/hunt.py: at batch size 1 numpy's per-call overhead makes ``brake`` / ``min-feasible`` slower
+than the engine's scalar float loop, while ``max-feasible`` gains from the grid-search shortcut)."""
+
+
+def evaluate(case: Case, protocol: Protocol, interp: Interpretation, *, batch: bool = True) -> Evaluation:
+    """Screen one case (inside Hypothesis): on the batch path when it supports the case and is the faster
+    one for a single case (``SINGLE_CASE_BATCH_CHOICES``), else on the reference simulator."""
+    use = batch and case.scenario.iv_choice in SINGLE_CASE_BATCH_CHOICES
+    ev = evaluate_many([case], protocol, interp, batch=use)[0]
+    return ev if ev is not None else evaluate_reference(case, protocol, interp)
+
+
+@dataclass
 class PropertyHunt:
     """The hunt for one property.
 
@@ -54,14 +123,16 @@ class PropertyHunt:
     reproduces, or the same one was re-found), ``none`` (nothing found within the budget),
     ``float-only`` (float runs violated it but no exact replay confirmed it).
     examples: scenarios Hypothesis generated (test calls, shrinking included); simulations, slots:
-    simulator runs and slots simulated; first_hit: the simulation count at the first (float)
-    violation; best_margin: the smallest score reached [m].
+    simulator runs (batch_simulations of them on the batch screening path) and slots simulated;
+    first_hit: the simulation count at the first (float) violation; best_margin: the smallest score
+    reached [m].
     """
 
     property: str
     status: str = "none"
     examples: int = 0
     simulations: int = 0
+    batch_simulations: int = 0
     slots: int = 0
     errors: int = 0
     first_error: str | None = None
@@ -81,7 +152,8 @@ class PropertyHunt:
     def to_dict(self) -> dict[str, Any]:
         cx = self.counterexample
         return {"property": self.property, "status": self.status, "examples": self.examples,
-                "simulations": self.simulations, "slots": self.slots, "errors": self.errors,
+                "simulations": self.simulations, "batch_simulations": self.batch_simulations, "slots": self.slots,
+                "errors": self.errors,
                 "first_error": self.first_error, "first_hit": self.first_hit,
                 "first_hit_seconds": None if self.first_hit_seconds is None else round(self.first_hit_seconds, 3),
                 "best_margin": self.best_margin if math.isfinite(self.best_margin) else None,
@@ -190,6 +262,7 @@ class _State:
     failing_keys: set[str] = field(default_factory=set)
     since_failure: int = 0
     stopping: str | None = None
+    batch: bool = True
 
 
 def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, state: _State,
@@ -212,7 +285,7 @@ def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpre
         return
     out.examples += 1
     try:
-        trace = simulate(case, protocol, interp)
+        ev = evaluate(case, protocol, interp, batch=state.batch)
     except ProvesafeError as exc:
         out.errors += 1
         out.first_error = out.first_error or exc.paragraph()
@@ -222,14 +295,15 @@ def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpre
         out.first_error = out.first_error or f"{exc.__class__.__name__}: {exc}"
         return
     out.simulations += 1
+    out.batch_simulations += ev.path == "batch"
     out.slots += case.scenario.steps
-    score = property_scores(trace, case.params, interp).get(prop, math.inf)
+    score = ev.scores.get(prop, math.inf)
     if score < out.best_margin:
         out.best_margin, out.best_kind = score, case.kind
-    guide = guides(trace, case.params, interp).get(prop)
+    guide = ev.guides.get(prop)
     if guide is not None and math.isfinite(guide):
         target(guide, label=prop)
-    if violated(trace, prop):
+    if ev.violates(prop):
         if out.first_hit is None:
             out.first_hit = out.simulations
             out.first_hit_seconds = time.perf_counter() - out.started
@@ -241,16 +315,17 @@ def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpre
 
 def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, *,
                     max_examples: int, seed: int, deadline: float | None = None,
-                    shrink_limit: int = DEFAULT_SHRINK_LIMIT, shrink: bool = True) -> tuple[PropertyHunt, list[Case]]:
+                    shrink_limit: int = DEFAULT_SHRINK_LIMIT, shrink: bool = True,
+                    batch: bool = True) -> tuple[PropertyHunt, list[Case]]:
     """One Hypothesis run (generate, target, shrink) for *prop*; returns the outcome and the last
-    failing cases (most shrunk last)."""
+    failing cases (most shrunk last). batch: screen batchable cases on ``provesafe.sim.batch``."""
     from hypothesis import HealthCheck, Phase, Verbosity, given, settings
     from hypothesis import seed as hseed
     from hypothesis import strategies as st
     from hypothesis.errors import HypothesisException
 
     out = PropertyHunt(prop)
-    state = _State(out, deadline, shrink_limit)
+    state = _State(out, deadline, shrink_limit, batch=batch)
     phases = [Phase.generate, Phase.target] + ([Phase.shrink] if shrink else [])
 
     def test(data: Any) -> None:
@@ -286,14 +361,17 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
          budget_s: float | None = None, seed: int = 0, out_dir: str | Path | None = "counterexamples",
          scenario_kinds: Sequence[str] | None = None, max_steps: int | None = None,
          shrink_limit: int = DEFAULT_SHRINK_LIMIT, replay_known: bool = True, rehunt_known: bool = False,
-         write: bool = True, plot: bool = True) -> HuntResult:
+         write: bool = True, plot: bool = True, batch: bool = True) -> HuntResult:
     """Hunt for violations of *properties* of *protocol* under *params* and *interpretation*.
 
     max_examples: generated scenarios per property (the deterministic budget); budget_s: a
     wall-clock cap [s] shared by the properties (then not deterministic); seed: Hypothesis seed;
     out_dir: where counterexamples are read (replay phase) and written (None: neither);
     scenario_kinds: subset of ``strategies.KINDS``; shrink_limit: simulations allowed after the first
-    failure; rehunt_known: also search properties whose stored counterexample reproduces.
+    failure; rehunt_known: also search properties whose stored counterexample reproduces; batch:
+    screen the cases the vectorised float path supports (``provesafe.sim.batch``: solver-free IV
+    choices, single lane) on it, the others on the reference simulator. Either way a failing case
+    is written only after its exact (Fraction) replay on the reference engine confirms it.
     """
     t0 = time.perf_counter()
     interp = interpretation or Interpretation()
@@ -326,7 +404,7 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
         if deadline is not None:
             prop_deadline = t1 + max(0.0, deadline - t1) / (len(props) - n)
         ph, failures = search_property(space, prop, protocol, interp, max_examples=max_examples, seed=seed,
-                                       deadline=prop_deadline, shrink_limit=shrink_limit)
+                                       deadline=prop_deadline, shrink_limit=shrink_limit, batch=batch)
         for phase in ph.phases:
             if phase not in phases_run:
                 phases_run.append(phase)

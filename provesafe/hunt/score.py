@@ -127,3 +127,43 @@ def guides(trace: Trace, params: Params, interp: Interpretation) -> dict[str, fl
 def violated(trace: Trace, prop: str) -> bool:
     """The simulator's monitors report a violation of *prop* in *trace*."""
     return any(v.property == prop for v in trace.violations)
+
+
+# --- the same scores from a batch outcome (``provesafe.sim.batch``), without a trace -------------------
+def batch_scores(outcome: Any, params: Params, interp: Interpretation) -> dict[str, float]:
+    """``property_scores`` of a ``sim.batch.BatchOutcome`` (the batch path keeps no trace; it keeps the
+    minima the scores are made of: per-pair smallest gap, per-class smallest invariant margin, the
+    monitors' smallest margin per property and the violated properties)."""
+    threshold = 0.0
+    if interp.get("safe") == "length" and params.vehicle_length is not None:
+        threshold = float(params.vehicle_length)
+    gaps = [g for g in outcome.min_gap if g is not None and math.isfinite(g)]
+    smallest = min(gaps) if gaps else math.inf
+    iv_m, hv_m = outcome.class_margin.get("iv", math.inf), outcome.class_margin.get("hv", math.inf)
+    scores = {"collision": smallest - threshold, "min-gap": smallest - float(params.d_min),
+              "invariant": min(iv_m, hv_m), "mpc-infeasible": iv_m, "hv-rule": hv_m, "lane-change": math.inf}
+    for prop, rec in outcome.min_margin.items():
+        scores[prop] = float(rec.margin)
+    for prop in outcome.first:
+        scores[prop] = min(scores.get(prop, math.inf), 0.0)
+    return scores
+
+
+def batch_guides(outcome: Any, params: Params, interp: Interpretation) -> dict[str, float]:
+    """``guides`` of a ``sim.batch.BatchOutcome`` (see ``batch_scores``)."""
+    scores = batch_scores(outcome, params, interp)
+    out = {k: -v for k, v in scores.items() if math.isfinite(v)}
+    threshold = 0.0
+    if interp.get("safe") == "length" and params.vehicle_length is not None:
+        threshold = float(params.vehicle_length)
+    for prop, thr in (("collision", threshold), ("min-gap", float(params.d_min))):
+        rel = math.inf
+        for g_min, g0 in zip(outcome.min_gap, outcome.gap0, strict=True):
+            if g_min is None or g0 is None or not math.isfinite(g0) or not g0 - thr > 0:
+                continue
+            rel = min(rel, (g_min - thr) / (g0 - thr))
+        if math.isfinite(rel):
+            out[prop] = 1.0 - rel
+        if outcome.violated(prop):
+            out[prop] = max(out.get(prop, 1.0), 1.0) + 1.0
+    return out
