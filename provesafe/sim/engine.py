@@ -298,7 +298,9 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
                                          np.array([v[nb.leader[i]] for i in group], float),
                                          np.array([x[nb.leader[i]] - x[i] for i in group], float))
                 for i, r in zip(group, ups, strict=True):
-                    upper[i] = float(r)
+                    # NaN: the braking move is feasible only within the float tolerance; u* is then the
+                    # braking move itself (never a NaN speed, which no monitor would catch)
+                    upper[i] = float(r) if np.isfinite(r) else models[i].bounds0(v[i])[0]  # type: ignore[union-attr]
     if iv_move is not None:
         for i in feasible:
             j = nb.leader[i]

@@ -410,7 +410,10 @@ class FastMPC:
         off = t0.model.n_pieces * N  # rows P N and P N + 1: -u_0 <= -lo0 and u_0 <= hi0 (``_template``)
         lo0, hi0 = -batch.rhs[:, off], batch.rhs[:, off + 1]
         x0 = np.repeat(np.clip(v, lo0, hi0)[:, None], N, axis=1)
-        sol = solve_qcqp(batch, x0, self.ipm_settings)
+        try:
+            sol = solve_qcqp(batch, x0, self.ipm_settings)
+        except np.linalg.LinAlgError:  # a singular Newton system: every problem of the group goes to Clarabel
+            return list(group)
         self.ipm_calls += 1
         self.ipm_iterations += int(sol.iterations.sum())
         accept = ipm_accept(batch, sol)
