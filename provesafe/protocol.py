@@ -227,7 +227,8 @@ class Protocol:
         """A canonical, JSON-ready description of the whole definition (for hashing and reports)."""
         return {
             "id": self.id,
-            "distances": {n: {"args": list(d.args), "expr": sp.srepr(d.expr)} for n, d in sorted(self.distances.items())},
+            "distances": {n: {"args": list(d.args), "expr": sp.srepr(d.expr)}
+                          for n, d in sorted(self.distances.items())},
             "rules": {k: [r.distance, r.a] for k, r in sorted(self.rules.items())},
             "prediction": [None if self.prediction.speed is None else sp.srepr(self.prediction.speed),
                            None if self.prediction.advance is None else sp.srepr(self.prediction.advance),

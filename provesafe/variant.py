@@ -68,7 +68,8 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
     base_name = data["extends"]
     valid_bases = list(BUILTIN) + list(shipped_variants())
     if not isinstance(base_name, str) or base_name not in valid_bases:
-        raise _fail("is not a known protocol", src, "extends", base_name, hint=did_you_mean(str(base_name), valid_bases))
+        raise _fail("is not a known protocol", src, "extends", base_name,
+                    hint=did_you_mean(str(base_name), valid_bases))
     if base_name in seen or base_name == name:
         raise _fail("the variant extends itself (a cycle)", src, "extends", base_name)
     base = get_protocol(base_name) if base_name in BUILTIN else load_variant(shipped_variants()[base_name],
@@ -94,7 +95,8 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
             _keys(t, ("args", "expr"), prefix=f"{field}.", src=src)
             args_list = t.get("args")
             if (not isinstance(args_list, list) or not args_list
-                    or any(x not in ("v", "vL", "vF", "a") for x in args_list) or len(set(args_list)) != len(args_list)):
+                    or any(x not in ("v", "vL", "vF", "a") for x in args_list)
+                    or len(set(args_list)) != len(args_list)):
                 raise _fail("must be a list of distinct slots among v, vL, vF, a", src, f"{field}.args", args_list)
             expr = _expr(t.get("expr"), field=f"{field}.expr", src=src)
             args = tuple(args_list)
@@ -187,7 +189,8 @@ def load_variant(path: str | Path, *, seen: tuple[str, ...] = ()) -> Protocol:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InvalidVariant("the file does not exist", source=src,
-                             hint="Give the path of a variant TOML file or a shipped variant name (provesafe list).") from None
+                             hint="Give the path of a variant TOML file or a shipped variant name "
+                                  "(provesafe list).") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidVariant(f"the file cannot be read ({exc.__class__.__name__})", source=src) from None
     if len(text) > 200_000:

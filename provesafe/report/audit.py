@@ -25,8 +25,13 @@ class Change:
     variant: str
 
     def to_dict(self) -> dict[str, str]:
-        return {"engine": self.engine, "id": self.id, "reading": self.reading, "baseline": self.baseline,
-                "variant": self.variant}
+        return {
+            "engine": self.engine,
+            "id": self.id,
+            "reading": self.reading,
+            "baseline": self.baseline,
+            "variant": self.variant,
+        }
 
 
 @dataclass
@@ -61,7 +66,9 @@ def _certified_fraction(row: Row) -> float | None:
     return None
 
 
-def compare(base: ReportResult, var: ReportResult) -> tuple[list[Change], list[Change], dict[str, dict[str, float | None]]]:
+def compare(
+    base: ReportResult, var: ReportResult
+) -> tuple[list[Change], list[Change], dict[str, dict[str, float | None]]]:
     bi, vi = _index(base.rows), _index(var.rows)
     changes, new_ref = [], []
     for key in sorted(set(bi) | set(vi)):
@@ -77,13 +84,22 @@ def compare(base: ReportResult, var: ReportResult) -> tuple[list[Change], list[C
         if key[0] != "certify":
             continue
         b, v = bi.get(key), vi.get(key)
-        volume[f"{key[1]} [{key[2]}]"] = {"baseline": _certified_fraction(b) if b else None,
-                                          "variant": _certified_fraction(v) if v else None}
+        volume[f"{key[1]} [{key[2]}]"] = {
+            "baseline": _certified_fraction(b) if b else None,
+            "variant": _certified_fraction(v) if v else None,
+        }
     return changes, new_ref, volume
 
 
-def audit(variant: Protocol, baseline: Protocol, params: Params, *, out_dir: str | Path,
-          interpretation: Interpretation | None = None, settings: Settings | None = None) -> AuditResult:
+def audit(
+    variant: Protocol,
+    baseline: Protocol,
+    params: Params,
+    *,
+    out_dir: str | Path,
+    interpretation: Interpretation | None = None,
+    settings: Settings | None = None,
+) -> AuditResult:
     """Run the same engines on both protocols and write a side-by-side report into *out_dir*."""
     from . import stages
 
@@ -92,15 +108,26 @@ def audit(variant: Protocol, baseline: Protocol, params: Params, *, out_dir: str
     base = build_report(baseline, params, out_dir=out / "baseline", interpretation=interpretation, settings=settings)
     var = build_report(variant, params, out_dir=out / "variant", interpretation=interpretation, settings=settings)
     changes, new_ref, volume = compare(base, var)
-    throughput = {"baseline": stages.fig4_throughput(baseline, params, settings),
-                  "variant": stages.fig4_throughput(variant, params, settings)}
+    throughput = {
+        "baseline": stages.fig4_throughput(baseline, params, settings),
+        "variant": stages.fig4_throughput(variant, params, settings),
+    }
     result = AuditResult(out, base, var, changes, new_ref, volume, throughput)
-    write_json_atomic(out / "audit.json", {
-        "schema": SCHEMA, "variant": {"id": variant.id, "hash": variant.hash(), "extends": variant.extends},
-        "baseline": {"id": baseline.id, "hash": baseline.hash()}, "params": params.to_dict(),
-        "settings": settings.to_dict(), "changes": [c.to_dict() for c in changes],
-        "new_refutations": [c.to_dict() for c in new_ref], "certified_volume": volume, "throughput": throughput,
-        "worse": result.worse})
+    write_json_atomic(
+        out / "audit.json",
+        {
+            "schema": SCHEMA,
+            "variant": {"id": variant.id, "hash": variant.hash(), "extends": variant.extends},
+            "baseline": {"id": baseline.id, "hash": baseline.hash()},
+            "params": params.to_dict(),
+            "settings": settings.to_dict(),
+            "changes": [c.to_dict() for c in changes],
+            "new_refutations": [c.to_dict() for c in new_ref],
+            "certified_volume": volume,
+            "throughput": throughput,
+            "worse": result.worse,
+        },
+    )
     write_atomic(out / "audit.md", render(result, variant, baseline))
     return result
 
@@ -108,12 +135,19 @@ def audit(variant: Protocol, baseline: Protocol, params: Params, *, out_dir: str
 def render(result: AuditResult, variant: Protocol, baseline: Protocol) -> str:
     lines = [f"# provesafe audit: {variant.id} against {baseline.id}", ""]
     if result.worse:
-        lines.append(f"**The variant is refuted where the baseline is not** ({len(result.new_refutations)} "
-                     "obligation/reading pairs).")
+        lines.append(
+            f"**The variant is refuted where the baseline is not** ({len(result.new_refutations)} "
+            "obligation/reading pairs)."
+        )
     else:
         lines.append("The variant is refuted nowhere the baseline is not.")
-    lines += ["", f"Full reports: [baseline](baseline/index.html), [variant](variant/index.html).", "",
-              "## Verdicts that changed", ""]
+    lines += [
+        "",
+        "Full reports: [baseline](baseline/index.html), [variant](variant/index.html).",
+        "",
+        "## Verdicts that changed",
+        "",
+    ]
     if result.changes:
         lines += ["| engine | obligation | reading | baseline | variant |", "|---|---|---|---|---|"]
         lines += [f"| {c.engine} | `{c.id}` | {c.reading} | {c.baseline} | **{c.variant}** |" for c in result.changes]
@@ -121,8 +155,10 @@ def render(result: AuditResult, variant: Protocol, baseline: Protocol) -> str:
         lines.append("None.")
     lines += ["", "## Certified volume per claim", "", "| claim | baseline | variant |", "|---|---|---|"]
     for k, v in result.volume.items():
+
         def pct(x: float | None) -> str:
             return "n/a" if x is None else f"{100 * x:.2f} %"
+
         lines.append(f"| {k} | {pct(v['baseline'])} | {pct(v['variant'])} |")
     lines += ["", "## Throughput on the Fig. 4 scenario", ""]
     tb, tv = result.throughput.get("baseline"), result.throughput.get("variant")

@@ -15,12 +15,17 @@ def _settings(args: argparse.Namespace) -> Settings:
     stages = tuple(s.strip() for s in args.stages.split(",")) if args.stages else STAGES
     for s in stages:
         if s not in STAGES:
-            raise UsageError(f"{s!r} is not a stage", field="--stages", value=args.stages,
-                             hint=f"Stages: {', '.join(STAGES)}.")
-    return Settings(seed=args.seed, hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
-                    certify_cells=positive_int("--cells", args.cells, maximum=4096),
-                    short_scenarios=not args.full_scenarios, stages=stages,
-                    workers=positive_int("--workers", args.workers, maximum=64))
+            raise UsageError(
+                f"{s!r} is not a stage", field="--stages", value=args.stages, hint=f"Stages: {', '.join(STAGES)}."
+            )
+    return Settings(
+        seed=args.seed,
+        hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
+        certify_cells=positive_int("--cells", args.cells, maximum=4096),
+        short_scenarios=not args.full_scenarios,
+        stages=stages,
+        workers=positive_int("--workers", args.workers, maximum=64),
+    )
 
 
 def run_report(args: argparse.Namespace) -> int:
@@ -28,14 +33,30 @@ def run_report(args: argparse.Namespace) -> int:
     settings = _settings(args)
     results = []
     for params in common.params:
-        out = Path(args.out) if args.out and len(common.params) == 1 else (
-            Path(args.out) / f"{common.protocol.id}-{params.name}" if args.out else default_out_dir(common.protocol, params))
-        res = build_report(common.protocol, params, out_dir=out, interpretation=common.interpretation,
-                           settings=settings)
+        out = (
+            Path(args.out)
+            if args.out and len(common.params) == 1
+            else (
+                Path(args.out) / f"{common.protocol.id}-{params.name}"
+                if args.out
+                else default_out_dir(common.protocol, params)
+            )
+        )
+        res = build_report(
+            common.protocol, params, out_dir=out, interpretation=common.interpretation, settings=settings
+        )
         results.append(res)
-    payload: dict[str, Any] = {"reports": [{"out": str(r.out_dir), "counts": r.counts, "summary": r.summary,
-                                            "seconds": {k: round(v, 2) for k, v in r.seconds.items()}}
-                                           for r in results]}
+    payload: dict[str, Any] = {
+        "reports": [
+            {
+                "out": str(r.out_dir),
+                "counts": r.counts,
+                "summary": r.summary,
+                "seconds": {k: round(v, 2) for k, v in r.seconds.items()},
+            }
+            for r in results
+        ]
+    }
     text = []
     for r in results:
         text.append(f"report written to {r.out_dir}/index.html")
@@ -56,11 +77,18 @@ def update_readme(path: Path, result: Any) -> None:
 
     text = path.read_text(encoding="utf-8")
     if START not in text or END not in text:
-        raise UsageError("has no summary markers", field="--update-readme", value=str(path),
-                         hint=f"Add the lines {START} and {END} where the summary belongs.")
+        raise UsageError(
+            "has no summary markers",
+            field="--update-readme",
+            value=str(path),
+            hint=f"Add the lines {START} and {END} where the summary belongs.",
+        )
     rel = result.out_dir.as_posix()
-    lines = [START, f"From the committed report [`{rel}/`]({rel}/report.md) "
-             f"(open `{rel}/index.html` for the full page):", ""]
+    lines = [
+        START,
+        f"From the committed report [`{rel}/`]({rel}/report.md) (open `{rel}/index.html` for the full page):",
+        "",
+    ]
     lines += [f"- {line}" for line in result.summary]
     lines += ["", "| verdict | rows |", "|---|---|"] + [f"| {k} | {n} |" for k, n in result.counts.items()]
     lines.append(END)
@@ -81,25 +109,42 @@ def run_audit(args: argparse.Namespace) -> int:
     lines = []
     payload = []
     for params in common.params:
-        out = Path(args.out) if args.out else Path("reports") / f"audit-{common.protocol.id}-vs-{baseline.id}-{params.name}"
+        out = (
+            Path(args.out)
+            if args.out
+            else Path("reports") / f"audit-{common.protocol.id}-vs-{baseline.id}-{params.name}"
+        )
         if len(common.params) > 1:
             out = out / params.name
-        res = audit(common.protocol, baseline, params, out_dir=out, interpretation=common.interpretation,
-                    settings=settings)
+        res = audit(
+            common.protocol, baseline, params, out_dir=out, interpretation=common.interpretation, settings=settings
+        )
         if res.worse:
             code = EXIT_REFUTED
-        lines.append(f"audit written to {out}/audit.md: {len(res.changes)} verdict(s) changed, "
-                     f"{len(res.new_refutations)} new refutation(s); throughput {res.throughput}")
-        payload.append({"out": str(out), "changes": [c.to_dict() for c in res.changes],
-                        "new_refutations": [c.to_dict() for c in res.new_refutations], "throughput": res.throughput})
+        lines.append(
+            f"audit written to {out}/audit.md: {len(res.changes)} verdict(s) changed, "
+            f"{len(res.new_refutations)} new refutation(s); throughput {res.throughput}"
+        )
+        payload.append(
+            {
+                "out": str(out),
+                "changes": [c.to_dict() for c in res.changes],
+                "new_refutations": [c.to_dict() for c in res.new_refutations],
+                "throughput": res.throughput,
+            }
+        )
     emit(common.fmt, {"audits": payload}, "\n".join(lines))
     return code
 
 
 def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default reports/<protocol>-<params>/)")
-    p.add_argument("--hunt-budget", default="60", metavar="N", help="hunting budget in examples per property "
-                   "(deterministic; default 60)")
+    p.add_argument(
+        "--hunt-budget",
+        default="60",
+        metavar="N",
+        help="hunting budget in examples per property (deterministic; default 60)",
+    )
     p.add_argument("--cells", default="24", metavar="N", help="certification cells per axis (default 24)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--stages", default=None, help=f"comma-separated subset of {','.join(STAGES)}")

@@ -60,10 +60,9 @@ def prove_stage(protocol: Protocol, params: Params, interp: Interpretation | Non
 # -- certify -----------------------------------------------------------------------------------
 def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
                   root: Path) -> StageOutcome:
-    from ..certify.run import certify
-
     from ..certify.certificate import certificate
     from ..certify.figures import heatmaps
+    from ..certify.run import certify
 
     reading = interp if interp is not None else Interpretation()
     result = certify(protocol, params, reading, cells=settings.certify_cells, depth=settings.certify_depth,

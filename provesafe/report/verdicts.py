@@ -26,7 +26,7 @@ GROUPS = (
     ("fig4.", "Section IV simulation start (Fig. 4)"),
     ("fig5.", "Section IV simulation start (Fig. 5)"),
     ("braking-feasible", "Certified over boxes: maximal braking feasible for MPC (5)"),
-    
+
     ("prediction-sound", "Certified over boxes: the leader prediction bounds the leader"),
     ("recursive-feasibility", "Certified over boxes: one-step invariance of the initial condition"),
     ("hunt.", "Counterexample hunting through the simulator"),
