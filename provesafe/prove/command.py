@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..cliutil import add_common, emit, load_common
+from ..cliutil import add_common, emit, load_common, positive_int
 from ..verdict import EngineResult
 
 
@@ -17,6 +17,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--obligation", metavar="ID", action="append", default=None,
                    help="decide only this obligation (repeatable); default: all")
     p.add_argument("--symbolic", action="store_true", help="parameters as signed symbols (decide for all values)")
+    p.add_argument("--workers", metavar="N", default="1",
+                   help="worker processes deciding obligations in parallel (default 1; the output is the same)")
     p.add_argument("--write-proofs", metavar="DIR", nargs="?", const="proofs", default=None,
                    help="write proofs/<protocol>/<params>/*.md and results.json (default DIR: proofs)")
     p.set_defaults(func=run)
@@ -50,10 +52,11 @@ def run(args: argparse.Namespace) -> int:
     from .proofs import obligation_markdown
 
     common = load_common(args)
+    jobs = positive_int("--workers", args.workers, maximum=64)
     code = 0
     for params in common.params:
         result = run_prove(common.protocol, params, common.interpretation, obligations=args.obligation,
-                           symbolic=args.symbolic)
+                           symbolic=args.symbolic, jobs=jobs)
         if args.write_proofs:
             write_proofs(result, args.write_proofs)
         if common.fmt == "md":

@@ -66,9 +66,14 @@ class Decision:
     min_value: Fraction | None = None
     min_where: dict[str, Fraction] | None = None
     simplified: dict[str, str] = field(default_factory=dict)
-    latex: dict[str, str] = field(default_factory=dict)
+    exprs: dict[str, sp.Expr] = field(default_factory=dict, repr=False)
     gap_bounds: list[str] = field(default_factory=list)
     n_leaves: int = 0
+
+    @property
+    def latex(self) -> dict[str, str]:
+        """The simplified margins in LaTeX (computed on demand: sympy's printer is slow)."""
+        return {k: sp.latex(e) for k, e in self.exprs.items()}
 
     def summary(self) -> dict[str, Any]:
         return {"status": self.status, "reason": self.reason, "leaves": self.n_leaves,
@@ -82,7 +87,22 @@ def _fs(x: Fraction) -> str:
 
 # -- expression analysis -------------------------------------------------------------------------
 
+_IS_POLY: dict[tuple[sp.Basic, tuple[sp.Symbol, ...], int | None], bool] = {}
+_QPOLY: dict[tuple[sp.Basic, tuple[sp.Symbol, ...]], dict[tuple[int, ...], Fraction] | str] = {}
+
+
 def _is_poly(e: sp.Expr, syms: tuple[sp.Symbol, ...], max_deg: int | None = None) -> bool:
+    """Whether *e* is a polynomial in *syms* with rational coefficients (of degree <= max_deg); remembered."""
+    key = (e, syms, max_deg)
+    got = _IS_POLY.get(key)
+    if got is None:
+        if len(_IS_POLY) > 200000:
+            _IS_POLY.clear()
+        got = _IS_POLY[key] = _is_poly_fresh(e, syms, max_deg)
+    return got
+
+
+def _is_poly_fresh(e: sp.Expr, syms: tuple[sp.Symbol, ...], max_deg: int | None) -> bool:
     if e.has(sp.Max, sp.Min):
         return False
     try:
@@ -145,37 +165,85 @@ def _atoms(e: sp.Basic, syms: tuple[sp.Symbol, ...], out: dict[sp.Basic, None]) 
 
 
 def _qpoly(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> QPoly:
+    """*e* as a QPoly in *syms* (exact coefficients); remembered per (expression, symbols)."""
+    key = (e, syms)
+    got = _QPOLY.get(key)
+    if got is None:
+        if len(_QPOLY) > 200000:
+            _QPOLY.clear()
+        try:
+            got = _qpoly_terms(e, syms)
+        except Unsupported as exc:
+            got = str(exc)
+        _QPOLY[key] = got
+    if isinstance(got, str):
+        raise Unsupported(got)
+    return QPoly(len(syms), dict(got))
+
+
+def _qpoly_terms(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> dict[tuple[int, ...], Fraction]:
     p = sp.Poly(sp.expand(e), *syms)
     terms: dict[tuple[int, ...], Fraction] = {}
     for mono, c in p.terms():
         if not c.is_Rational:
             raise Unsupported(f"non-rational coefficient {c}")
         terms[tuple(int(m) for m in mono)] = Fraction(int(c.p), int(c.q))
-    return QPoly(len(syms), terms)
+    return terms
 
 
 def _compose(f: QPoly, subs: dict[int, QPoly], n: int) -> QPoly:
     """f(x, z) with z_j replaced by linear polynomials in x (indices >= n are atoms)."""
-    out: dict[tuple[int, ...], Fraction] = {}
+    return _Composer(f, n).compose(subs)
 
-    def mul(a: dict[tuple[int, ...], Fraction], b: dict[tuple[int, ...], Fraction]) -> dict[tuple[int, ...], Fraction]:
-        r: dict[tuple[int, ...], Fraction] = {}
-        for ma, ca in a.items():
-            for mb, cb in b.items():
-                m = tuple(x + y for x, y in zip(ma, mb, strict=True))
-                r[m] = r.get(m, Fraction(0)) + ca * cb
-        return r
 
-    zero = (0,) * n
-    for mono, c in f.terms.items():
-        term: dict[tuple[int, ...], Fraction] = {tuple(mono[:n]): c}
-        for j, e in enumerate(mono[n:]):
-            for _ in range(e):
-                term = mul(term, subs[n + j].terms)
-        for m, cc in term.items():
-            out[m] = out.get(m, Fraction(0)) + cc
-    out = {m: c for m, c in out.items() if c != 0} or {zero: Fraction(0)}
-    return QPoly(n, out)
+Terms = dict[tuple[int, ...], Fraction]
+
+
+def _mul(a: Terms, b: Terms) -> Terms:
+    r: Terms = {}
+    for ma, ca in a.items():
+        for mb, cb in b.items():
+            m = tuple(x + y for x, y in zip(ma, mb, strict=True))
+            r[m] = r.get(m, Fraction(0)) + ca * cb
+    return r
+
+
+class _Composer:
+    """``_compose`` for one polynomial and many choices of the atoms' linear pieces.
+
+    The terms are grouped by the atoms they contain; each group's expansion is remembered per
+    choice of those atoms' pieces (the pieces are identified by object), so a leaf of the case split
+    only adds up expansions shared with its neighbours. Exact: the same sums in another order.
+    """
+
+    def __init__(self, f: QPoly, n: int) -> None:
+        self.n = n
+        groups: dict[tuple[tuple[int, int], ...], Terms] = {}
+        for mono, c in f.terms.items():
+            support = tuple((n + j, e) for j, e in enumerate(mono[n:]) if e)
+            g = groups.setdefault(support, {})
+            xm = tuple(mono[:n])
+            g[xm] = g.get(xm, Fraction(0)) + c
+        self.groups = list(groups.items())
+        self.memo: dict[tuple[int, tuple[int, ...]], Terms] = {}
+
+    def compose(self, subs: dict[int, QPoly]) -> QPoly:
+        n = self.n
+        out: Terms = {}
+        for gi, (support, terms) in enumerate(self.groups):
+            key = (gi, tuple(id(subs[j]) for j, _ in support))
+            expanded = self.memo.get(key)
+            if expanded is None:
+                expanded = dict(terms)
+                for j, e in support:
+                    for _ in range(e):
+                        expanded = _mul(expanded, subs[j].terms)
+                self.memo[key] = expanded
+            for m, cc in expanded.items():
+                out[m] = out.get(m, Fraction(0)) + cc
+        zero = (0,) * n
+        out = {m: c for m, c in out.items() if c != 0} or {zero: Fraction(0)}
+        return QPoly(n, out)
 
 
 # -- the decision ----------------------------------------------------------------------------------
@@ -255,7 +323,7 @@ def decide(claim: Claim, *, strict: bool = False, stop_at_first: bool = True, ma
     for label, m in claim.margins.items():
         simp = m if m.has(sp.Max, sp.Min) else sp.expand(m)
         dec.simplified[label] = sp.sstr(simp)
-        dec.latex[label] = sp.latex(simp)
+        dec.exprs[label] = simp
     unknown_reason = ""
     for label, clauses in prep.margins.items():
         try:
@@ -291,6 +359,7 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
     allsyms = syms + zs
     rep = dict(zip(atoms, zs, strict=True))
     qclauses = [[(_qpoly(d.expr.xreplace(rep), allsyms), d.strict, d.expr) for d in cl] for cl in clauses]
+    composers = {id(q): _Composer(q, n) for qcl in qclauses for q, _, _ in qcl if len(q.terms) and q.n > n}
     atom_args = [[_qpoly(a, syms) for a in atom.args] for atom in atoms]
     atom_strs = [[sp.sstr(a) for a in atom.args] for atom in atoms]
     used: set[int] = set()
@@ -309,7 +378,7 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
         subs = {n + j: p for j, p in choice.items()}
         result = "proved"
         for cl in qclauses:
-            polys = [(_compose(q, subs, n) if len(q.terms) and q.n > n else QPoly(n, dict(q.terms)), s)
+            polys = [(composers[id(q)].compose(subs) if id(q) in composers else QPoly(n, dict(q.terms)), s)
                      for q, s, _ in cl]
             r = _clause(label, region, polys, pieces, prep, dec)
             if r == "violated":

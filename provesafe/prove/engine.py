@@ -21,20 +21,34 @@ from ..params import Params, fstr
 from ..protocol import Protocol
 from ..verdict import EngineResult, ObligationResult, Verdict
 from ..vocabulary import SPEED, SYMBOLS
-from . import special
+from . import memo, special
 from .decide import GAP, Decision, decide, evaluate_claim, gap_for
+from .memo import claim_key
 from .obligations import SPECS, Part, Spec
 
 DIMS = {**{n: d for n, (d, _) in SYMBOLS.items()}, "u": SPEED, "w": SPEED}
 
 
-def _fp(parts: list[Part], params: Params) -> str:
-    out = []
-    for p in parts:
-        c = p.claim.substituted(params.subs(p.cls))
-        out.append(sp.srepr((c.variables, tuple((b.expr, b.strict) for b in c.constraints),
-                             tuple(sorted(c.margins.items())))))
-    return "|".join(out)
+def _fp(parts: list[Part], params: Params) -> tuple[Any, ...]:
+    return tuple(claim_key(memo.substituted(p.claim, params.subs(p.cls))) for p in parts)
+
+
+_BUILDS: dict[tuple[Any, ...], tuple[Protocol, list[Part]]] = {}
+
+
+def build_parts(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
+    """``spec.build(protocol, params, interp)``, remembered: the builders read the interpretation only
+    through ``Interpretation.get``, so the key is the full (defaulted) reading."""
+    from ..interpretations import AMBIGUITIES
+    assert spec.build is not None
+    key = (spec.id, id(protocol), params, tuple(interp.get(a) for a in sorted(AMBIGUITIES)))
+    got = _BUILDS.get(key)
+    if got is None or got[0] is not protocol:
+        if len(_BUILDS) > 4000:
+            _BUILDS.clear()
+        got = (protocol, spec.build(protocol, params, interp))
+        _BUILDS[key] = got
+    return got[1]
 
 
 def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpretation | None = None) -> list[str]:
@@ -43,13 +57,13 @@ def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpr
         return sorted(special.deps(spec, protocol))
     from ..interpretations import AMBIGUITIES
     ref = Interpretation()
-    base_fp = _fp(spec.build(protocol, params, ref), params)
+    base_fp = _fp(build_parts(spec, protocol, params, ref), params)
     keep = []
     for a in spec.deps:
         for opt in AMBIGUITIES[a].options:
             if opt == AMBIGUITIES[a].default:
                 continue
-            if _fp(spec.build(protocol, params, Interpretation({a: opt})), params) != base_fp:
+            if _fp(build_parts(spec, protocol, params, Interpretation({a: opt})), params) != base_fp:
                 keep.append(a)
                 break
     return sorted(keep)
@@ -76,13 +90,12 @@ def _point_strs(pt: dict[str, Fraction]) -> dict[str, str]:
     return {k: fstr(v) for k, v in pt.items()}
 
 
-_CACHE: dict[str, Decision] = {}
+_CACHE: dict[tuple[Any, ...], Decision] = {}
 
 
 def _decide_cached(claim: Claim, strict: bool) -> Decision:
     """decide() memoised on the exact claim (readings often give identical parts)."""
-    key = sp.srepr((claim.variables, tuple((b.expr, b.strict) for b in claim.constraints),
-                    tuple(sorted(claim.margins.items())))) + str(strict)
+    key = (claim_key(claim, labels=True), strict)
     if key not in _CACHE:
         if len(_CACHE) > 2000:
             _CACHE.clear()
@@ -92,7 +105,7 @@ def _decide_cached(claim: Claim, strict: bool) -> Decision:
 
 def decide_part(part: Part, params: Params) -> dict[str, Any]:
     """Decide one part and replay its counterexample; returns a record for the evidence."""
-    claim = part.claim.substituted(params.subs(part.cls))
+    claim = memo.substituted(part.claim, params.subs(part.cls))
     claim = Claim(claim.id, part.claim.statement, claim.variables, claim.constraints, claim.margins,
                   claim.gap_hypothesis, part.claim.source, claim.depends_on, claim.notes)
     dec: Decision = _decide_cached(claim, part.strict)
@@ -173,7 +186,7 @@ def run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Inter
         res = special.run(spec, protocol, params, interp)
         res.seconds = round(time.perf_counter() - t0, 3)
         return res
-    parts = spec.build(protocol, params, interp)
+    parts = build_parts(spec, protocol, params, interp)
     records = [decide_part(p, params) for p in parts]
     verdict, reason, cx = combine(records)
     ok, problems = dims_ok([p.claim for p in parts])
@@ -186,13 +199,40 @@ def run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Inter
                             round(time.perf_counter() - t0, 3))
 
 
+def obligation_results(oid: str, protocol: Protocol, params: Params,
+                       interpretation: Interpretation | None = None) -> list[ObligationResult]:
+    """Every reading of obligation *oid* (only *interpretation*'s when given), decided exactly."""
+    spec = SPECS[oid]
+    deps = effective_deps(spec, protocol, params)
+    base = interpretation or Interpretation()
+    rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
+    return [run_obligation(spec, protocol, params, interp) for interp in rs]
+
+
+def _task(args: tuple[str, Protocol, Params, Interpretation | None]) -> list[ObligationResult]:
+    return obligation_results(*args)
+
+
+def _parallel(ids: list[str], protocol: Protocol, params: Params, interpretation: Interpretation | None,
+              jobs: int) -> list[list[ObligationResult]]:
+    """The obligations decided by *jobs* worker processes, in the order of *ids* (deterministic)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
+    with ProcessPoolExecutor(max_workers=min(jobs, len(ids)), mp_context=ctx) as pool:
+        return list(pool.map(_task, [(oid, protocol, params, interpretation) for oid in ids]))
+
+
 def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
-              obligations: list[str] | None = None, symbolic: bool = False) -> EngineResult:
+              obligations: list[str] | None = None, symbolic: bool = False, jobs: int = 1) -> EngineResult:
     """Decide every obligation (or the named ones) for *protocol* and *params*.
 
     One ObligationResult per (obligation, reading of the ambiguities it depends on); with
     *interpretation* given, only its readings are taken. ``symbolic``: parameters stay symbols
-    (see ``provesafe.prove.symbolic``).
+    (see ``provesafe.prove.symbolic``). ``jobs`` > 1: obligations are decided by that many worker
+    processes; the results (and their order) are the same as with one.
     """
     ids = obligations if obligations else list(SPECS)
     for oid in ids:
@@ -206,13 +246,11 @@ def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation
         from . import symbolic as S
         for oid in ids:
             result.results.extend(S.run_symbolic(SPECS[oid], protocol, params, interpretation))
+    elif jobs > 1 and len(ids) > 1:
+        for rs in _parallel(ids, protocol, params, interpretation, jobs):
+            result.results.extend(rs)
     else:
         for oid in ids:
-            spec = SPECS[oid]
-            deps = effective_deps(spec, protocol, params)
-            base = interpretation or Interpretation()
-            rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
-            for interp in rs:
-                result.results.append(run_obligation(spec, protocol, params, interp))
+            result.results.extend(obligation_results(oid, protocol, params, interpretation))
     result.meta["seconds"] = round(time.perf_counter() - t0, 3)
     return result

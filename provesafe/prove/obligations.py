@@ -25,6 +25,7 @@ from ..params import Params
 from ..protocol import Protocol
 from ..vocabulary import SYM
 from . import replay as R
+from .memo import cached
 
 v, vL, gap, h, d_min, v_max, a_max = (SYM[n] for n in ("v", "vL", "gap", "h", "d_min", "v_max", "a_max"))
 a_i, a_h = SYM["a_i"], SYM["a_h"]
@@ -141,7 +142,7 @@ def _gap_step_claim(protocol: Protocol, rule_key: str, interp: Interpretation, l
                     strict: bool, with_hypothesis: bool) -> Claim:
     """gap >= floor (> 0 when strict) and a first move meeting MPC (5)'s k=0 constraint give
     gap' = gap + (w - u) h >= floor (> when strict) after any admissible leader speed w."""
-    si = C.step_invariance(protocol, rule_key, interp, leader_brake=leader, any_first_move=True)
+    si = cached(C.step_invariance, protocol, rule_key, interp, leader_brake=leader, any_first_move=True)
     cons = [b for b in si.constraints if b.label != "initial condition"]
     cons.append(Bound(gap - floor, "invariant", strict))
     if with_hypothesis:
@@ -160,10 +161,10 @@ def _hv_gap_step_claim(protocol: Protocol, interp: Interpretation, with_hypothes
             Bound(u, "u >= 0"), Bound(u - (v + a * h), "u >= v + a h"),
             Bound(v_max - u, "u <= v_max"), Bound(v + a_max * h - u, "u <= v + a_max h"),
             Bound(gap, "gap > 0", True),
-            Bound(gap + (w - u) * h - C.initial_distance(protocol, rk, interp, speed=u, lead_speed=w),
+            Bound(gap + (w - u) * h - cached(C.initial_distance, protocol, rk, interp, speed=u, lead_speed=w),
                   "rule kept at t+h", True)]
     if with_hypothesis:
-        cons.append(Bound(gap - C.initial_distance(protocol, rk, interp), "rule kept at t"))
+        cons.append(Bound(gap - cached(C.initial_distance, protocol, rk, interp), "rule kept at t"))
     return Claim("hv-gap-step", "", (v, vL, gap, u, w), tuple(cons), {"t+h": gap + (w - u) * h})
 
 
@@ -192,7 +193,7 @@ def static_obstacle_claim(protocol: Protocol, rule_key: str, interp: Interpretat
 def monotone_claim(protocol: Protocol, rule_key: str, interp: Interpretation) -> Claim:
     """Every polynomial piece of the rule's distance is non-decreasing in the own speed v."""
     from .decide import _cnf
-    dist = C.initial_distance(protocol, rule_key, interp)
+    dist = cached(C.initial_distance, protocol, rule_key, interp)
     pieces = [x for cl in _cnf(dist, (v, vL)) for x in cl]
     margins = {f"dD/dv piece {i}": sp.diff(p, v) for i, p in enumerate(pieces)}
     return Claim("monotone", "", (v, vL), tuple(C.speed_box()), margins)
@@ -212,7 +213,7 @@ def _d0_floor(protocol: Protocol, params: Params, interp: Interpretation) -> lis
 
 
 def _braking_part(protocol: Protocol, params: Params, interp: Interpretation, rule_key: str) -> Part:
-    cl = _sub(C.braking_feasible(protocol, rule_key, interp, params.horizon), params, _cls(rule_key))
+    cl = _sub(cached(C.braking_feasible, protocol, rule_key, interp, params.horizon), params, _cls(rule_key))
     return Part(f"braking-feasible[{rule_key}]", cl, "all", _horizon_replay(protocol, interp, params, rule_key))
 
 
@@ -220,8 +221,8 @@ def _step_parts(protocol: Protocol, params: Params, interp: Interpretation, rule
                 moves: tuple[str, ...] = ("brake", "any")) -> list[Part]:
     out = []
     for mv in moves:
-        cl = _sub(C.step_invariance(protocol, rule_key, interp, leader_brake=leader, any_first_move=(mv == "any")),
-                  params, _cls(rule_key))
+        si = cached(C.step_invariance, protocol, rule_key, interp, leader_brake=leader, any_first_move=(mv == "any"))
+        cl = _sub(si, params, _cls(rule_key))
         out.append(Part(f"step[{rule_key}, first move {mv}, leader {leader}]", cl, "all",
                         _step_replay(protocol, interp, params, rule_key, leader, first_move=mv, target="distance")))
     return out
@@ -243,7 +244,7 @@ def _gap_invariant(rule_key: str, leader: str, kind: str) -> Callable[[Protocol,
         cls = _cls(rule_key)
         parts = []
         if not strict:
-            hyp = C.initial_distance(protocol, rule_key, interp)
+            hyp = cached(C.initial_distance, protocol, rule_key, interp)
             base = Claim("base", "", (v, vL, gap), (*C.speed_box(), Bound(gap - hyp, "initial condition"),
                                                     Bound(gap, "gap > 0", True)), {"t": gap - d_min})
             def fn(pt: dict[str, Fraction]) -> Fraction:
@@ -285,7 +286,7 @@ def _thm2_d1_invariance(protocol: Protocol, params: Params, interp: Interpretati
 def _thm2_d1_moving(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
     rk = "single.iv.follower-hv"
     a = C.rule_braking(protocol, rk)
-    cl = C.step_invariance(protocol, rk, interp, leader_brake="a_i", any_first_move=False)
+    cl = cached(C.step_invariance, protocol, rk, interp, leader_brake="a_i", any_first_move=False)
     cl = Claim(cl.id, cl.statement + "; follower and leader still moving after the slot", cl.variables,
                (*cl.constraints, Bound(v + a * h, "v + a h >= 0 (follower still moving)"),
                 Bound(vL + a_i * h, "vL + a_i h >= 0 (leader still moving)")), cl.margins, cl.gap_hypothesis,
@@ -310,11 +311,11 @@ def hv_braking_step_claim(protocol: Protocol, interp: Interpretation, leader: st
     rk = "single.hv"
     aL = SYM[leader]
     first = sp.Max(0, v + a_h * h)
-    hyp = C.initial_distance(protocol, rk, interp)
+    hyp = cached(C.initial_distance, protocol, rk, interp)
     cons = (*C.speed_box(), Bound(w, "w >= 0"), Bound(w - (vL + aL * h), "w >= vL + a_L h"),
             Bound(v_max - w, "w <= v_max"), Bound(vL + a_max * h - w, "w <= vL + a_max h"),
             Bound(gap - hyp, "initial condition"))
-    margin = gap + (w - first) * h - C.initial_distance(protocol, rk, interp, speed=first, lead_speed=w)
+    margin = gap + (w - first) * h - cached(C.initial_distance, protocol, rk, interp, speed=first, lead_speed=w)
     return Claim("hv-braking-step", f"HV rule kept after braking with a_h, leader braking >= {leader}",
                  (v, vL, gap, w), cons, {"t+h": margin}, gap_hypothesis=hyp, source="Rule for HVs in single lane")
 
@@ -330,7 +331,7 @@ def _hv_realisable_for(leader: str) -> Callable[[Protocol, Params, Interpretatio
 
 def _prediction_sound(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
     rk = "single.iv.follower-iv"
-    cl = _sub(C.prediction_soundness(protocol, rk, interp, params.horizon, leader_brake="a_i"), params)
+    cl = _sub(cached(C.prediction_soundness, protocol, rk, interp, params.horizon, leader_brake="a_i"), params)
 
     def run(pt: dict[str, Fraction]) -> R.ReplayResult:
         real = R.braking_speeds(pt["vL"], params.a_i, params, "iv", params.horizon)

@@ -12,6 +12,11 @@ critical set is an affine set of dimension >= 1 on which f is constant, so the s
 attained on the relative boundary of F, a lower-dimensional face; the induction ends at the
 vertices. Hence the least value among the feasible candidates is the exact minimum.
 No floating point is used anywhere.
+
+Speed: the arithmetic runs in python-flint's exact rationals (``fmpq``, ``fmpq_mat.solve``), which
+are exact like ``Fraction`` but an order of magnitude faster; inputs and results stay ``Fraction``
+(converted at the boundary, so every reported number is the same exact rational). Vertex sets are
+remembered per constraint list and boundedness per list of constraint directions.
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+
+from flint import fmpq, fmpq_mat
 
 Vec = tuple[Fraction, ...]
 Monomial = tuple[int, ...]
@@ -100,31 +107,68 @@ class QPoly:
         return H, g
 
 
+QVec = tuple[fmpq, ...]
+_ZERO = fmpq(0)
+
+
+def _q(x: Fraction) -> fmpq:
+    return fmpq(x.numerator, x.denominator)
+
+
+def _f(x: fmpq) -> Fraction:
+    return Fraction(int(x.p), int(x.q))
+
+
 def solve(A: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
     """The unique solution of the square system A x = b, or None when A is singular (exact)."""
+    x = _solve_q([[_q(a) for a in row] for row in A], [_q(bi) for bi in b])
+    return None if x is None else [_f(xi) for xi in x]
+
+
+def _solve_q(A: Sequence[Sequence[fmpq]], b: Sequence[fmpq]) -> QVec | None:
     n = len(A)
-    M = [[*row, bi] for row, bi in zip(A, b, strict=True)]
-    for col in range(n):
-        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
-        if piv is None:
-            return None
-        M[col], M[piv] = M[piv], M[col]
-        p = M[col][col]
-        rowc = M[col]
-        for r in range(n):
-            if r != col and M[r][col] != 0:
-                f = M[r][col] / p
-                rowr = M[r]
-                for k in range(col, n + 1):
-                    if rowc[k]:
-                        rowr[k] -= f * rowc[k]
-    return [M[i][n] / M[i][i] for i in range(n)]
+    try:
+        x = fmpq_mat(n, n, [a for row in A for a in row]).solve(fmpq_mat(n, 1, list(b)))
+    except ZeroDivisionError:  # singular
+        return None
+    return tuple(x.entries())
+
+
+def _dot(row: Sequence[fmpq], x: Sequence[fmpq]) -> fmpq:
+    total = _ZERO
+    for c, xi in zip(row, x, strict=True):
+        if c:
+            total += c * xi
+    return total
+
+
+class _QPolyQ:
+    """A QPoly in fmpq for fast exact evaluation."""
+
+    __slots__ = ("terms",)
+
+    def __init__(self, f: QPoly) -> None:
+        self.terms = [(_q(c), [(i, e) for i, e in enumerate(m) if e]) for m, c in f.terms.items() if c != 0]
+
+    def value(self, x: Sequence[fmpq]) -> fmpq:
+        total = _ZERO
+        for c, factors in self.terms:
+            t = c
+            for i, e in factors:
+                t = t * x[i] if e == 1 else t * x[i] ** e
+            total += t
+        return total
 
 
 @dataclass(frozen=True)
 class Vertex:
     point: Vec
     active: frozenset[int]
+
+
+_VERTS: dict[tuple[Linear, ...], tuple[list[Vertex], list[QVec]]] = {}
+_BOUNDED: dict[tuple[Vec, ...], bool] = {}
+_CACHE_LIMIT = 100000
 
 
 @dataclass
@@ -134,32 +178,64 @@ class Region:
     n: int
     constraints: tuple[Linear, ...]
     _vertices: list[Vertex] | None = field(default=None, repr=False)
+    _qverts: list[QVec] | None = field(default=None, repr=False)
+    _rows: tuple[list[QVec], list[fmpq]] | None = field(default=None, repr=False)
 
     def with_constraint(self, c: Linear) -> Region:
         return Region(self.n, (*self.constraints, c))
 
+    def qrows(self) -> tuple[list[QVec], list[fmpq]]:
+        """The constraints as fmpq rows and constants."""
+        if self._rows is None:
+            self._rows = ([tuple(_q(a) for a in c.coef) for c in self.constraints],
+                          [_q(c.const) for c in self.constraints])
+        return self._rows
+
     def contains(self, x: Sequence[Fraction]) -> bool:
-        return all(c.value(x) >= 0 for c in self.constraints)
+        return self._contains_q(tuple(_q(xi) for xi in x))
+
+    def _contains_q(self, x: Sequence[fmpq]) -> bool:
+        rows, consts = self.qrows()
+        return all(_dot(r, x) + b >= 0 for r, b in zip(rows, consts, strict=True))
 
     def vertices(self) -> list[Vertex]:
         """All vertices (exact), each with the set of constraints tight there."""
-        if self._vertices is not None:
-            return self._vertices
-        found: dict[Vec, set[int]] = {}
-        cons = self.constraints
-        for subset in itertools.combinations(range(len(cons)), self.n):
-            A = [list(cons[i].coef) for i in subset]
-            b = [-cons[i].const for i in subset]
-            x = solve(A, b)
-            if x is None:
-                continue
-            pt = tuple(x)
-            if pt in found:
-                continue
-            if all(c.value(pt) >= 0 for c in cons):
-                found[pt] = {i for i, c in enumerate(cons) if c.value(pt) == 0}
-        self._vertices = [Vertex(p, frozenset(a)) for p, a in sorted(found.items())]
+        if self._vertices is None:
+            self._enumerate()
+        assert self._vertices is not None
         return self._vertices
+
+    def qvertices(self) -> list[QVec]:
+        """The vertices' points in fmpq (same order as ``vertices``)."""
+        if self._qverts is None:
+            self._enumerate()
+        assert self._qverts is not None
+        return self._qverts
+
+    def _enumerate(self) -> None:
+        got = _VERTS.get(self.constraints)
+        if got is None:
+            got = self._enumerate_fresh()
+            if len(_VERTS) > _CACHE_LIMIT:
+                _VERTS.clear()
+            _VERTS[self.constraints] = got
+        self._vertices, self._qverts = got
+
+    def _enumerate_fresh(self) -> tuple[list[Vertex], list[QVec]]:
+        found: dict[QVec, frozenset[int]] = {}
+        rows, consts = self.qrows()
+        m = len(rows)
+        seen: set[QVec] = set()
+        for subset in itertools.combinations(range(m), self.n):
+            x = _solve_q([rows[i] for i in subset], [-consts[i] for i in subset])
+            if x is None or x in seen:
+                continue
+            seen.add(x)
+            vals = [_dot(rows[i], x) + consts[i] for i in range(m)]
+            if all(v >= 0 for v in vals):
+                found[x] = frozenset(i for i, v in enumerate(vals) if v == 0)
+        ordered = sorted(found.items())
+        return ([Vertex(tuple(_f(xi) for xi in p), a) for p, a in ordered], [p for p, _ in ordered])
 
     def pruned(self) -> Region:
         """The same polytope without redundant constraints (those tight at no vertex)."""
@@ -170,6 +246,7 @@ class Region:
         index = {old: new for new, old in enumerate(keep)}
         out = Region(self.n, tuple(self.constraints[i] for i in keep))
         out._vertices = [Vertex(v.point, frozenset(index[i] for i in v.active)) for v in verts]
+        out._qverts = self.qvertices()
         return out
 
     def is_empty(self) -> bool:
@@ -177,21 +254,27 @@ class Region:
 
     def lp_min(self, c: Linear) -> Fraction | None:
         """min of c.value over the region (None if empty); exact, by vertices (bounded region)."""
-        vs = self.vertices()
+        vs = self.qvertices()
         if not vs:
             return None
-        return min(c.value(v.point) for v in vs)
+        row = tuple(_q(a) for a in c.coef)
+        const = _q(c.const)
+        return _f(min(_dot(row, v) + const for v in vs))
 
     def check_bounded(self) -> None:
         """Raise Unsupported unless the region is bounded (its recession cone is {0})."""
-        cone = [Linear(c.coef, Fraction(0)) for c in self.constraints]
-        for i in range(self.n):
-            e = tuple(Fraction(1 if j == i else 0) for j in range(self.n))
-            cone.append(Linear(e, Fraction(1)))
-            cone.append(Linear(tuple(-x for x in e), Fraction(1)))
-        for vert in Region(self.n, tuple(cone)).vertices():
-            if any(x != 0 for x in vert.point):
-                raise Unsupported("the region is unbounded")
+        key = tuple(c.coef for c in self.constraints)
+        ok = _BOUNDED.get(key)
+        if ok is None:
+            cone = [Linear(c.coef, Fraction(0)) for c in self.constraints]
+            for i in range(self.n):
+                e = tuple(Fraction(1 if j == i else 0) for j in range(self.n))
+                cone.append(Linear(e, Fraction(1)))
+                cone.append(Linear(tuple(-x for x in e), Fraction(1)))
+            ok = not any(any(x != 0 for x in vert.point) for vert in Region(self.n, tuple(cone)).vertices())
+            _BOUNDED[key] = ok
+        if not ok:
+            raise Unsupported("the region is unbounded")
 
 
 @dataclass(frozen=True)
@@ -203,45 +286,62 @@ class Minimum:
     candidates: int
 
 
-def minimise(f: QPoly, region: Region) -> Minimum | None:
-    """Exact minimum of *f* (degree <= 2) over the bounded *region*; None if the region is empty."""
-    verts = region.vertices()
-    if not verts:
-        return None
-    best: tuple[Fraction, Vec] | None = None
-    count = 0
-    for vert in verts:
-        val = f.value(vert.point)
-        count += 1
-        if best is None or val < best[0]:
-            best = (val, vert.point)
-    if f.degree >= 1:
-        H, g = f.gradient_system()
+_FACES: dict[tuple[Linear, ...], list[list[int]]] = {}
+
+
+def _faces(region: Region) -> list[list[int]]:
+    """Every subset S (|S| < n) of the constraints tight at some vertex, in the order (|S|, S)."""
+    got = _FACES.get(region.constraints)
+    if got is None:
         n = region.n
         faces: set[frozenset[int]] = set()
-        for vert in verts:
+        for vert in region.vertices():
             act = sorted(vert.active)
             for k in range(0, min(n, len(act) + 1)):
                 for sub in itertools.combinations(act, k):
                     faces.add(frozenset(sub))
-        cons = region.constraints
-        for face in sorted(faces, key=lambda s: (len(s), sorted(s))):
-            S = sorted(face)
+        got = [sorted(s) for s in sorted(faces, key=lambda s: (len(s), sorted(s)))]
+        if len(_FACES) > _CACHE_LIMIT:
+            _FACES.clear()
+        _FACES[region.constraints] = got
+    return got
+
+
+def minimise(f: QPoly, region: Region) -> Minimum | None:
+    """Exact minimum of *f* (degree <= 2) over the bounded *region*; None if the region is empty."""
+    qverts = region.qvertices()
+    if not qverts:
+        return None
+    fq = _QPolyQ(f)
+    best: tuple[fmpq, QVec] | None = None
+    count = 0
+    for pt in qverts:
+        val = fq.value(pt)
+        count += 1
+        if best is None or val < best[0]:
+            best = (val, pt)
+    if f.degree >= 1:
+        Hf, gf = f.gradient_system()
+        H = [[_q(x) for x in row] for row in Hf]
+        g = [_q(x) for x in gf]
+        n = region.n
+        rows, consts = region.qrows()
+        for S in _faces(region):
             m = len(S)
             # [H  -A^T] [x]   [-g]
             # [A   0  ] [l] = [-b]
-            A = [[*H[i], *(-cons[s].coef[i] for s in S)] for i in range(n)]
-            A += [[*cons[s].coef, *([Fraction(0)] * m)] for s in S]
-            rhs = [-gi for gi in g] + [-cons[s].const for s in S]
-            sol = solve(A, rhs)
+            A = [[*H[i], *(-rows[s][i] for s in S)] for i in range(n)]
+            A += [[*rows[s], *([_ZERO] * m)] for s in S]
+            rhs = [-gi for gi in g] + [-consts[s] for s in S]
+            sol = _solve_q(A, rhs)
             if sol is None:
                 continue
-            x = tuple(sol[:n])
-            if not region.contains(x):
+            x = sol[:n]
+            if not region._contains_q(x):
                 continue
             count += 1
-            val = f.value(x)
+            val = fq.value(x)
             if best is None or val < best[0]:
                 best = (val, x)
     assert best is not None
-    return Minimum(best[0], best[1], count)
+    return Minimum(_f(best[0]), tuple(_f(xi) for xi in best[1]), count)

@@ -17,7 +17,7 @@ from typing import Any
 import sympy as sp
 
 from ..compile import exact_function
-from ..interpretations import Interpretation
+from ..interpretations import AMBIGUITIES, Interpretation
 from ..kinematics import speed_bounds, step_1d
 from ..params import Params, fstr
 from ..protocol import K, Protocol
@@ -52,16 +52,54 @@ def _value(expr: sp.Expr, params: Params, cls: str, **slots: Fraction) -> Fracti
     return out
 
 
+_EXPRS: dict[tuple[Any, ...], tuple[Protocol, Any]] = {}
+
+
+def _remember(protocol: Protocol, key: tuple[Any, ...], make: Any) -> Any:
+    """The protocol's expression for *key*, built once (the protocol's definitions are immutable)."""
+    got = _EXPRS.get(key)
+    if got is None or got[0] is not protocol:
+        if len(_EXPRS) > 20000:
+            _EXPRS.clear()
+        got = (protocol, make())
+        _EXPRS[key] = got
+    return got[1]
+
+
+def _reading(interp: Interpretation) -> tuple[str, ...]:
+    return tuple(interp.get(a) for a in sorted(AMBIGUITIES))
+
+
+def _rule_expr(protocol: Protocol, interp: Interpretation, rule_key: str) -> sp.Expr:
+    return _remember(protocol, ("rule", id(protocol), rule_key, _reading(interp)),
+                     lambda: protocol.rule_distance(rule_key, interp))
+
+
+def _distance_expr(protocol: Protocol, interp: Interpretation, name: str) -> sp.Expr:
+    return _remember(protocol, ("distance", id(protocol), name, _reading(interp)),
+                     lambda: protocol.distance(name, interp).expr)
+
+
+def _prediction_exprs(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str,
+                      k: int) -> tuple[sp.Expr, sp.Expr]:
+    def make() -> tuple[sp.Expr, sp.Expr]:
+        speed, advance = protocol.leader_prediction(interp)
+        a = _accel(params, protocol.prediction_accel(protocol.rule(rule_key).a, interp))
+        sub = {SYM["a"]: sp.Rational(a.numerator, a.denominator), K: sp.Integer(k)}
+        return speed.xreplace(sub), advance.xreplace(sub)
+    return _remember(protocol, ("prediction", id(protocol), rule_key, _reading(interp), params, k), make)
+
+
 def rule_distance(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str, v: Fraction,
                   vL: Fraction) -> Fraction:
     """D(v, vL) [m] of the rule *rule_key* (the protocol's definition, evaluated exactly)."""
     cls = "hv" if rule_key.endswith(".hv") else "iv"
-    return _value(protocol.rule_distance(rule_key, interp), params, cls, v=v, vL=vL)
+    return _value(_rule_expr(protocol, interp, rule_key), params, cls, v=v, vL=vL)
 
 
 def distance(protocol: Protocol, interp: Interpretation, params: Params, name: str, **slots: Fraction) -> Fraction:
     """The protocol's distance *name* [m] with its slots given (``a`` a value in m/s^2)."""
-    return _value(protocol.distance(name, interp).expr, params, "iv", **slots)
+    return _value(_distance_expr(protocol, interp, name), params, "iv", **slots)
 
 
 def _accel(params: Params, name: str) -> Fraction:
@@ -71,10 +109,8 @@ def _accel(params: Params, name: str) -> Fraction:
 def predicted_leader(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str, vL: Fraction,
                      k: int) -> tuple[Fraction, Fraction]:
     """(speed_k, advance_k) of MPC (5)'s leader prediction [m/s], from the protocol's prediction."""
-    speed, advance = protocol.leader_prediction(interp)
-    a = _accel(params, protocol.prediction_accel(protocol.rule(rule_key).a, interp))
-    sub = {SYM["a"]: sp.Rational(a.numerator, a.denominator), K: sp.Integer(k)}
-    return (_value(speed.xreplace(sub), params, "iv", vL=vL), _value(advance.xreplace(sub), params, "iv", vL=vL))
+    speed, advance = _prediction_exprs(protocol, interp, params, rule_key, k)
+    return (_value(speed, params, "iv", vL=vL), _value(advance, params, "iv", vL=vL))
 
 
 def braking_speeds(v: Fraction, a: Fraction, params: Params, cls: str, n: int) -> list[Fraction]:

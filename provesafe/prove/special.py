@@ -29,6 +29,7 @@ from ..verdict import ObligationResult, Verdict
 from ..vocabulary import SYM
 from . import replay as R
 from .decide import decide
+from .memo import cached, substituted, xreplace
 from .obligations import PREDICTION, Spec, monotone_claim
 
 
@@ -62,7 +63,7 @@ def _grid(vmax: Fraction, a: Fraction, h: Fraction, N: int, lead: bool) -> list[
 
 def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
     rk = "single.iv.follower-iv"
-    mono = decide(monotone_claim(protocol, rk, interp).substituted(params.subs("iv")))
+    mono = decide(substituted(monotone_claim(protocol, rk, interp), params.subs("iv")))
     a = params.a_i
     h, N, vc = params.h, params.horizon, params.iv
     subs = params.subs("iv")
@@ -70,10 +71,13 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
     from ..compile import exact_function
     vmax = vc.v_max
     plan_syms = [sp.Symbol(f"p{k}", real=True) for k in range(N)]
-    hm = C.horizon_margins(protocol, rk, interp, N, plan=plan_syms)
-    hm_fn = {k: exact_function(m.xreplace(subs), [*names, *map(str, plan_syms)]) for k, m in hm.items()}
-    bf = C.braking_feasible(protocol, rk, interp, N)
-    bf_fn = [exact_function(m.xreplace(subs), names) for m in bf.margins.values()]
+    hm = cached(C.horizon_margins, protocol, rk, interp, N, plan=plan_syms)
+    # evaluated with the parameters as arguments (exact, the same values as after substitution)
+    pnames = [str(sym) for sym in subs]
+    pvals = [Fraction(int(x.p), int(x.q)) for x in subs.values()]
+    hm_fn = {k: exact_function(m, [*names, *map(str, plan_syms), *pnames]) for k, m in hm.items()}
+    bf = cached(C.braking_feasible, protocol, rk, interp, N)
+    bf_fn = [exact_function(xreplace(m, subs), names) for m in bf.margins.values()]
     checked = 0
     evidence: dict[str, Any] = {"extremality_lemma": mono.summary(),
                                 "method": "exact search over rational states with the smallest feasible gap"}
@@ -83,7 +87,7 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
         for uu, ww in itertools.product(sorted({own.lower, own.upper}), sorted({lead.lower, lead.upper})):
             plan = [uu, *R.braking_speeds(uu, a, params, "iv", N - 1)]
             # smallest gap with the plan (u, then maximal braking) feasible at t (claims' margins)
-            lows = [-Fraction(hm_fn[k](vv, vl, 0, *plan)) for k in hm_fn]
+            lows = [-Fraction(hm_fn[k](vv, vl, 0, *plan, *pvals)) for k in hm_fn]
             g = max(lows)
             checked += 1
             g1 = g + (ww - uu) * h
