@@ -15,7 +15,7 @@ import sympy as sp
 
 from ..claims import Claim
 from ..dims import dimension
-from ..errors import DimensionError, UnknownName, did_you_mean
+from ..errors import DimensionError, ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation, readings
 from ..params import Params, fstr
 from ..protocol import Protocol
@@ -181,7 +181,23 @@ def evidence_of(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> ObligationResult:
+    """One obligation under one reading. An expression the exact method cannot handle (e.g. a variant's
+    ``Min`` of two state variables in a place it does not split) gives ``unknown`` with the reason, never a
+    crash of the whole run and never a verdict."""
     t0 = time.perf_counter()
+    try:
+        return _run_obligation(spec, protocol, params, interp, t0)
+    except ProvesafeError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - reported as the reason of an `unknown`
+        text = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+        return ObligationResult(spec.id, spec.claim, interp.to_dict(), Verdict.UNKNOWN,
+                                f"not decided: the exact method cannot handle this protocol's expressions ({text})",
+                                {}, None, None, "prove", round(time.perf_counter() - t0, 3))
+
+
+def _run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation,
+                    t0: float) -> ObligationResult:
     if spec.build is None:
         res = special.run(spec, protocol, params, interp)
         res.seconds = round(time.perf_counter() - t0, 3)
@@ -203,7 +219,12 @@ def obligation_results(oid: str, protocol: Protocol, params: Params,
                        interpretation: Interpretation | None = None) -> list[ObligationResult]:
     """Every reading of obligation *oid* (only *interpretation*'s when given), decided exactly."""
     spec = SPECS[oid]
-    deps = effective_deps(spec, protocol, params)
+    try:
+        deps = effective_deps(spec, protocol, params)
+    except ProvesafeError:
+        raise
+    except Exception:  # noqa: BLE001 - the readings are then all of the declared ones
+        deps = sorted(spec.deps)
     base = interpretation or Interpretation()
     rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
     return [run_obligation(spec, protocol, params, interp) for interp in rs]

@@ -101,7 +101,10 @@ def summary_sentences(rows: list[Row]) -> list[str]:
         if refuted:
             shown = "; ".join(refuted[:4]) + (f"; and {len(refuted) - 4} more" if len(refuted) > 4 else "")
             n_pairs = sum(1 for r in grp if r.verdict == "refuted")
-            line = f"{title}: REFUTED ({n_pairs} claim/reading pair(s)): {shown}."
+            line = f"{title}: REFUTED ({n_pairs} claim/reading pair(s)): {shown}"
+            ids = sorted({r.id for r in grp})
+            holds = [i for i in ids if all(r.verdict in ("proved", "certified") for r in grp if r.id == i)]
+            line += (f"; holds on every reading: {', '.join(holds)}." if holds else ".")
         elif unknown and not held:
             line = f"{title}: undecided ({', '.join(unknown[:4])})."
         else:
