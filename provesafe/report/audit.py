@@ -161,7 +161,12 @@ def render(result: AuditResult, variant: Protocol, baseline: Protocol) -> str:
 
         lines.append(f"| {k} | {pct(v['baseline'])} | {pct(v['variant'])} |")
     lines += ["", "## Throughput on the Fig. 4 scenario", ""]
-    tb, tv = result.throughput.get("baseline"), result.throughput.get("variant")
-    lines.append(f"- baseline: {tb}")
-    lines.append(f"- variant: {tv}")
+    tb, tv = result.throughput.get("baseline") or [], result.throughput.get("variant") or []
+    if tb and tv:
+        lines += ["| IV share | baseline [veh/h] | variant [veh/h] | change |", "|---|---|---|---|"]
+        for b, v in zip(tb, tv, strict=False):
+            qb, qv = float(b["throughput"]), float(v["throughput"])
+            lines.append(f"| {100 * float(b['share']):.0f} % | {qb:.0f} | {qv:.0f} | {100 * (qv - qb) / qb:+.2f} % |")
+    else:
+        lines.append("not available")
     return "\n".join(lines) + "\n"

@@ -85,3 +85,15 @@ def test_fresh_report_reproduces_the_committed_verdicts(tmp_path: Path) -> None:
     subprocess.run(cmd, check=False, env=env, timeout=1800)
     fresh = json.loads((tmp_path / "r" / "verdicts.json").read_text())
     assert committed["verdicts"] == fresh["verdicts"]
+
+
+def test_audit_of_a_broken_variant_exits_1(tmp_path: Path) -> None:
+    """An audit exits 1 when the variant is refuted where the paper's protocol is not."""
+    cmd = [sys.executable, "-m", "provesafe.cli", "audit", "hunt-broken-weak-brake", "--stages", "hunt",
+           "--hunt-budget", "10", "--workers", "1", "--out", str(tmp_path / "a")]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=600)
+    assert 1 == out.returncode, out.stderr
+    assert "Traceback" not in out.stderr
+    doc = json.loads((tmp_path / "a" / "audit.json").read_text())
+    assert doc["worse"]
+    assert any(c["id"] == "hunt.collision" and c["variant"] == "refuted" for c in doc["new_refutations"])
