@@ -25,5 +25,6 @@ def test_marked_test_is_skipped_without_option(pytester) -> None:  # type: ignor
         def test_hunt(provesafe_hunt):
             raise AssertionError("should not run")
     """)
-    result = pytester.runpytest("-p", "provesafe.hunt.pytest_plugin", "-p", "no:cacheprovider")
+    # "no:provesafe" blocks the entry-point copy (when provesafe is installed) so the module loads once
+    result = pytester.runpytest("-p", "no:provesafe", "-p", "provesafe.hunt.pytest_plugin", "-p", "no:cacheprovider")
     result.assert_outcomes(skipped=1)
