@@ -20,6 +20,7 @@ counterexamples.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -146,6 +147,7 @@ class Decision:
     worst: tuple[Fraction, tuple[Fraction, ...], str] | None = None
     unsupported: list[str] = field(default_factory=list)
     truncated: bool = False
+    timed_out: bool = False
 
 
 def _corners(cell: ExactCell) -> list[tuple[Fraction, ...]]:
@@ -228,8 +230,13 @@ def _rational(x: Any) -> Fraction:
 
 
 def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
-           max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None) -> Decision:
-    """Decide *problem* over its box (see the module docstring)."""
+           max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None,
+           deadline: float | None = None) -> Decision:
+    """Decide *problem* over its box (see the module docstring).
+
+    deadline: a ``time.monotonic()`` instant after which every cell not yet decided is ``unknown``
+    ("time budget exhausted"); None (the default) keeps the run deterministic.
+    """
     refine = depth if refine is None else refine
     ex = _Exact(problem)
     names = problem.names
@@ -246,6 +253,13 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
         mb = {k: margin_bounds(problem.margins[k], env) for k in labels}
         nxt: list[Cell] = []
         for i, cell in enumerate(work):
+            if deadline is not None and time.monotonic() > deadline:
+                for rest in [*work[i:], *nxt]:
+                    rest.status, rest.method = UNKNOWN, "time budget exhausted"
+                    out.cells.append(rest)
+                out.truncated = True
+                out.timed_out = True
+                return out
             if vacuous[i]:
                 cell.status, cell.method = VACUOUS, "a constraint fails on the whole cell"
                 out.cells.append(cell)

@@ -31,6 +31,8 @@ def register(subparsers: Any) -> None:
                    help=f"root cells per speed axis (default {DEFAULT_CELLS})")
     p.add_argument("--depth", default=str(DEFAULT_DEPTH), metavar="D",
                    help=f"adaptive split levels per cell (default {DEFAULT_DEPTH})")
+    p.add_argument("--budget", metavar="SECONDS", default=None,
+                   help="wall-clock seconds per problem; cells not decided by then are unknown (not deterministic)")
     p.add_argument("--out", metavar="DIR", help="write OUT/<params>.json and OUT/<params>.certificate.json")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", metavar="N", help="local worker processes (default 1)")
@@ -86,8 +88,9 @@ def run(args: argparse.Namespace) -> int:
     if (args.resume or args.figures) and not args.out:
         raise UsageError("needs --out DIR", field="--resume/--figures", hint="e.g. --out results/certify")
     out = Path(args.out) if args.out else None
+    budget = float(positive_int("--budget", args.budget, maximum=10**6)) if args.budget else None
     kw: dict[str, Any] = {"claims": args.claim, "rule_keys": args.rule, "cells": cells, "depth": depth,
-                          "crosscheck": not args.no_crosscheck}
+                          "crosscheck": not args.no_crosscheck, "budget_s": budget}
     todo, done = [], []
     for params in common.params:
         path = out / f"{params.name}.json" if out else None

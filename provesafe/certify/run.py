@@ -88,10 +88,12 @@ def replay(problem: Problem, point: tuple[Fraction, ...], label: str) -> dict[st
             "replayed": "exact rational replay on the claim: every constraint holds and the margin is < 0"}
 
 
-def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH, refine: int = 0) -> Outcome:
-    """Decide one problem over its box."""
+def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH, refine: int = 0,
+          budget_s: float | None = None) -> Outcome:
+    """Decide one problem over its box (budget_s: wall-clock seconds, then the rest is unknown)."""
     t0 = time.perf_counter()
-    d = decide(problem, root_counts(problem, cells), depth, refine=refine)
+    deadline = None if budget_s is None else time.monotonic() + budget_s
+    d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline)
     counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
     volume = {s: Fraction(0) for s in counts}
     for c in d.cells:
@@ -114,7 +116,9 @@ def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEP
         worst = {"value": fstr(value), "value_float": float(value), "margin": label,
                  "state": {k: fstr(v) if isinstance(v, Fraction) else str(v) for k, v in state.items()}}
     notes = sorted(set(d.unsupported))[:3]
-    if d.truncated:
+    if d.timed_out:
+        notes.append(f"the time budget ({budget_s:g} s) was exhausted: undecided cells are unknown (not deterministic)")
+    elif d.truncated:
         notes.append("the cell budget was exhausted before the depth limit")
     return Outcome(problem, d.cells, counts, fractions, cexs, worst, time.perf_counter() - t0, notes,
                    edges=d.edges)
@@ -169,15 +173,16 @@ def _obligation(outcome: Outcome, reading: Problem, shared_with: str | None, sec
         engine="certify", seconds=seconds)
 
 
-def _solve_task(task: tuple[Problem, int, int]) -> Outcome:
-    return solve(*task)
+def _solve_task(task: tuple[Problem, int, int, int, float | None]) -> Outcome:
+    problem, cells, depth, refine, budget = task
+    return solve(problem, cells, depth, refine, budget)
 
 
 def certify(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
             claims: Sequence[str] | None = None, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH,
             box: Mapping[str, tuple[Fraction, Fraction]] | None = None, rule_keys: Sequence[str] | None = None,
             mapper: Mapper | None = None, crosscheck: bool = True,
-            keep_cells: bool = False) -> EngineResult:
+            keep_cells: bool = False, budget_s: float | None = None) -> EngineResult:
     """Certify the claims for one parameter set (see the module docstring).
 
     cells: root cells per speed axis; depth: adaptive split levels; box: overrides of the box per
@@ -189,7 +194,7 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
     unique: dict[str, Problem] = {}
     for p in problems:
         unique.setdefault(p.fingerprint(), p)
-    tasks = [(p, cells, depth) for p in unique.values()]
+    tasks = [(p, cells, depth, 0, budget_s) for p in unique.values()]
     outcomes_list = (mapper or _serial)(_solve_task, tasks)
     outcomes = {o.problem.fingerprint(): o for o in outcomes_list}
     if crosscheck:

@@ -189,7 +189,7 @@ def run_obligation(spec: Spec, protocol: Protocol, params: Params, interp: Inter
         return _run_obligation(spec, protocol, params, interp, t0)
     except ProvesafeError:
         raise
-    except Exception as exc:  # noqa: BLE001 - reported as the reason of an `unknown`
+    except Exception as exc:  # reported as the reason of an `unknown`
         text = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
         return ObligationResult(spec.id, spec.claim, interp.to_dict(), Verdict.UNKNOWN,
                                 f"not decided: the exact method cannot handle this protocol's expressions ({text})",
@@ -223,7 +223,7 @@ def obligation_results(oid: str, protocol: Protocol, params: Params,
         deps = effective_deps(spec, protocol, params)
     except ProvesafeError:
         raise
-    except Exception:  # noqa: BLE001 - the readings are then all of the declared ones
+    except Exception:  # the readings are then all of the declared ones
         deps = sorted(spec.deps)
     base = interpretation or Interpretation()
     rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
