@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ..compile import exact_function, numpy_function
+from ..compile import exact_function, numpy_function, to_fraction
 from . import exact
 from .bounds import UNDECIDED, case_nodes, decision_expr, margin_bounds
 from .interval import Interval, fraction_enclosure
@@ -220,13 +220,11 @@ class _Exact:
 
 
 def _rational(x: Any) -> Fraction:
-    if isinstance(x, Fraction):
-        return x
-    if isinstance(x, int):
-        return Fraction(x)
-    if isinstance(x, sp.Rational):
-        return Fraction(int(x.p), int(x.q))
-    raise exact.ExactUnsupported(f"value {x} is not rational")
+    """``compile.to_fraction``, with an irrational value reported as outside the exact method."""
+    try:
+        return to_fraction(x)
+    except TypeError:
+        raise exact.ExactUnsupported(f"value {x} is not rational") from None
 
 
 def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
