@@ -3,7 +3,8 @@
 The theorems claim safety for *any* feasible solution of MPC (5), so the simulator can apply, instead
 of the optimum, another feasible first move (``Scenario.iv_choice``):
 
-* ``optimal``: the MPC optimum of the Table I objective (fast batched Clarabel path);
+* ``optimal``: the MPC optimum of the Table I objective (``fastmpc.FastMPC``: warm active set, batched
+  interior point, Clarabel fallback; every answer KKT-checked);
 * ``brake`` / ``min-feasible``: the maximal-braking plan's first move max(0, v + a h), a the rule's
   braking (it is the smallest admissible speed, so both choices coincide);
 * ``max-feasible``: the largest feasible first move u* (no solver: the feasible first moves form the
@@ -14,7 +15,9 @@ MPC (5) is feasible iff the maximal-braking plan is. When it is infeasible, the 
 ``infeasible`` decides: ``brake`` (a^i_min), ``rule-brake`` (the rule's a) or ``hold`` (previous speed).
 In exact mode every decision is exact: u* by exact bisection (``largest_first_move_exact``), and an
 ``optimal`` float first move is converted with Fraction(float) and re-checked exactly; if the check
-fails the status is ``inexact`` and the ``infeasible`` reading applies.
+fails (an optimum on the boundary, off by rounding) the status is ``inexact:nearest-feasible`` and the IV
+applies min(first move, u*) with the exact u* (exactly feasible, monotone models; MPC (5) is feasible there,
+so the ``infeasible`` reading does not apply), else ``inexact:<infeasible reading>``.
 """
 
 from __future__ import annotations

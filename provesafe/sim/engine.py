@@ -13,6 +13,7 @@ a vehicle passing its leader is a collision and is reported as such).
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -57,7 +58,24 @@ def _distance(model: HorizonModel) -> _Distance:
     return _Distance(numpy_function(model.distance, ["v", "vL"]), exact_function(model.distance, ["v", "vL"]))
 
 
+_BOUND_FLOATS: dict[int, tuple[HorizonModel, float, float, float]] = {}
+
+
+def _bounds0(model: HorizonModel, v: Any) -> tuple[Any, Any]:
+    """``model.bounds0(v)`` (eqs. (3)-(4) with the rule's braking) [m/s]; for floats with the model's constants
+    converted once (the same float values ``bounds0`` computes on every call)."""
+    if isinstance(v, Fraction):
+        return model.bounds0(v)
+    hit = _BOUND_FLOATS.get(id(model))
+    if hit is None or hit[0] is not model:
+        hit = _BOUND_FLOATS[id(model)] = (model, float(model.a_plan * model.h), float(model.a_max * model.h),
+                                          float(model.v_max))
+    return max(0.0, v + hit[1]), min(hit[3], v + hit[2])
+
+
 _SOLVER = FastMPC()
+_RUNS = itertools.count()
+"""Run numbers: the warm-start keys (run, vehicle) of ``FastMPC.solve_batch`` (unique per run)."""
 
 
 def shared_solver() -> FastMPC:
@@ -73,6 +91,7 @@ def run_single_lane(scenario: Scenario, protocol: Protocol, params: Params, inte
     validate(scenario)
     interp = interpretation or Interpretation()
     solver = solver or _SOLVER
+    warm = ("single-lane", next(_RUNS))
     t_start = time.perf_counter()
     specs = scenario.vehicles
     n = len(specs)
@@ -146,10 +165,10 @@ def run_single_lane(scenario: Scenario, protocol: Protocol, params: Params, inte
         hv_idx: list[int] = []
         for i in range(n):
             spec = specs[i]
-            vc = params.vehicle(spec.cls)
-            lo = max(num(0), v[i] + num(vc.a_min) * h)
-            hi = min(num(vc.v_max), v[i] + num(vc.a_max) * h)
             if nb.leader[i] is None:
+                vc = params.vehicle(spec.cls)
+                lo = max(num(0), v[i] + num(vc.a_min) * h)
+                hi = min(num(vc.v_max), v[i] + num(vc.a_max) * h)
                 a = accel_at(scenario.leader.get(spec.lane, ()), step)
                 if a is None and spec.cls == "hv":
                     a = _hv_command(scenario, hv_policy, i, step, v[i], None, None, lo, hi, None, exact, params, h)
@@ -160,7 +179,7 @@ def run_single_lane(scenario: Scenario, protocol: Protocol, params: Params, inte
             _decide_hvs(hv_idx, scenario, hv, hv_policy, step, x, v, u, nb, exact, params, h, tracker, num)
         # --- IVs ----------------------------------------------------------------------------------
         _decide_ivs(scenario, models, objectives, keys, step, x, v, u, nb, exact, params, iv_move, solver,
-                    status[step], tracker, fallback, counts, num, reference)
+                    status[step], tracker, fallback, counts, num, reference, warm=warm)
         for i in range(n):
             x[i] = step_1d(x[i], u[i], h)
             v[i] = u[i]
@@ -259,14 +278,18 @@ def _decide_hvs(idx: list[int], scenario: Scenario, rule: HVRule, policy: HVPoli
 def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objectives: list[Objective | None],
                 keys: list[str | None], step: int, x: list[Any], v: list[Any], u: list[Any], nb: Any, exact: bool,
                 params: Params, iv_move: IVMove | None, solver: FastMPC, status: list[str], tracker: Tracker,
-                fallback: str, counts: dict[str, int], num: Callable[[Any], Any], reference: bool) -> None:
+                fallback: str, counts: dict[str, int], num: Callable[[Any], Any], reference: bool,
+                warm: Any = None) -> None:
+    """The IVs' moves of one slot (MPC (5) per ``scenario.iv_choice`` or the ``iv_move`` callback). warm: a
+    hashable naming the run; with it the fast solver is given the keys (warm, vehicle) to warm-start from
+    the previous slot's answers (``FastMPC.solve_batch``)."""
     choice = scenario.iv_choice
     feasible: list[int] = []
     for i, model in enumerate(models):
         if model is None or u[i] is not None:
             continue
         j = nb.leader[i]
-        lo, hi = model.bounds0(v[i])
+        lo, hi = _bounds0(model, v[i])
         gap = x[j] - x[i]
         if lo <= hi:
             m0 = (model.first_move_margin_exact(lo, v[j], gap) if exact
@@ -301,13 +324,14 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
                 for i, r in zip(group, ups, strict=True):
                     # NaN: the braking move is feasible only within the float tolerance; u* is then the
                     # braking move itself (never a NaN speed, which no monitor would catch)
-                    upper[i] = float(r) if np.isfinite(r) else models[i].bounds0(v[i])[0]  # type: ignore[union-attr]
+                    upper[i] = (float(r) if np.isfinite(r)
+                                else _bounds0(models[i], v[i])[0])  # type: ignore[arg-type]
     if iv_move is not None:
         for i in feasible:
             j = nb.leader[i]
             model = models[i]
             assert model is not None
-            lo, _ = model.bounds0(v[i])
+            lo, _ = _bounds0(model, v[i])
             ctx = MoveContext(step, i, keys[i] or "", v[i], v[j], x[j] - x[i], lo, upper[i], exact)
             raw = iv_move(ctx)
             val = Fraction(raw) if exact else float(raw)
@@ -318,7 +342,7 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
         return
     if choice in ("brake", "min-feasible"):
         for i in feasible:
-            u[i] = models[i].bounds0(v[i])[0]  # type: ignore[union-attr]
+            u[i] = _bounds0(models[i], v[i])[0]  # type: ignore[arg-type]
             status[i] = choice
         return
     if choice == "max-feasible":
@@ -336,7 +360,9 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
 
         results = [solve_mpc_cvxpy(m, o, s) for m, o, s in requests]  # type: ignore[arg-type]
     else:
-        results = solver.solve_batch(requests)  # type: ignore[arg-type]
+        warm_keys = None if warm is None else [(warm, i) for i in feasible]
+        results = (solver.solve_batch(requests) if warm_keys is None  # type: ignore[arg-type]
+                   else solver.solve_batch(requests, warm_keys))  # type: ignore[arg-type]
     counts["solves"] += len(results)
     for i, res in zip(feasible, results, strict=True):
         model = models[i]
@@ -347,21 +373,31 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
             # exact check. That is a solver finding, recorded, not an `mpc-infeasible` violation; the IV then
             # applies the braking move, which is feasible.
             counts["unknown" if res.status.outcome.value == "unknown" else "solver-disagrees"] += 1
-            lo, _ = model.bounds0(v[i])
+            lo, _ = _bounds0(model, v[i])
             u[i] = lo
             status[i] = f"{res.status.label}:solver-disagrees:brake"
             continue
         if exact:
             j = nb.leader[i]
-            lo, hi = model.bounds0(v[i])
+            lo, hi = _bounds0(model, v[i])
             first = Fraction(res.first)
             if lo <= first <= hi and model.first_move_margin_exact(first, v[j], x[j] - x[i]) >= 0:
                 u[i] = first
                 status[i] = "optimal"
             else:
+                # the float optimum is not exactly feasible (it lies on the boundary up to rounding). MPC (5) IS
+                # feasible here (the braking plan passed the exact check), and for a monotone model its feasible
+                # first moves are exactly [lo, u*]: apply the exactly feasible first move nearest to the float
+                # optimum (a feasible solution, as the theorems allow); otherwise the ``infeasible`` reading.
                 counts["inexact"] += 1
-                u[i] = fallback_speed(fallback, v[i], model, params.iv.a_min)
-                status[i] = f"inexact:{fallback}"
+                ustar = (largest_first_move_exact(model, v[i], v[j], x[j] - x[i]) if model.monotone and lo <= hi
+                         else None)
+                if ustar is not None:
+                    u[i] = max(lo, min(first, hi, ustar))
+                    status[i] = "inexact:nearest-feasible"
+                else:
+                    u[i] = fallback_speed(fallback, v[i], model, params.iv.a_min)
+                    status[i] = f"inexact:{fallback}"
         else:
-            u[i] = min(max(res.first, model.bounds0(v[i])[0]), model.bounds0(v[i])[1])
+            u[i] = min(max(res.first, _bounds0(model, v[i])[0]), _bounds0(model, v[i])[1])
             status[i] = "optimal"

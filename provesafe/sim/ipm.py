@@ -24,10 +24,15 @@ so a problem's iterates never mix with other problems' data. A problem is ``conv
 primal residual |g(x) + s|_inf <= tol (1 + |rhs|_inf), dual residual |grad f + J'z|_inf <=
 tol (1 + |q|_inf) and gap s'z <= tol (1 + |f(x)|). The caller re-checks the KKT conditions at x
 itself (``kkt_residuals``) and falls back to another solver for anything not solved.
+
+``solve_active_set`` is the warm-start companion: Newton's method on the KKT equations of a guessed
+active set (the constraints held as equalities, the others dropped), padded to a fixed 2N x 2N system
+per problem so that the batch is one stacked solve; its answers are candidates for the same KKT check.
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,6 +115,7 @@ class IPMResult:
     s: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
+    raw_z: np.ndarray | None = None  # solve_active_set: the multipliers before clipping at 0
 
 
 @dataclass
@@ -199,6 +205,100 @@ def solve_qcqp(batch: QCQPBatch, x0: np.ndarray, settings: IPMSettings | None = 
     return IPMResult(x_out, z_out, s_out, iters, conv)
 
 
+@dataclass(frozen=True)
+class ActiveSetSettings:
+    """max_iter: Newton iterations on the active constraints; tol: stop when the last step |dx|_inf <=
+    tol (1 + |x|_inf) (Newton converges quadratically: the error left is then of the order of tol^2)."""
+
+    max_iter: int = 30
+    tol: float = 1e-9
+
+
+def solve_active_set(batch: QCQPBatch, active: np.ndarray, x0: np.ndarray, z0: np.ndarray | None = None,
+                     settings: ActiveSetSettings | None = None) -> IPMResult:
+    """Per problem, the KKT point of the problem with the constraints marked ``active`` (B, m) as equalities
+    and the others dropped: Newton's method on grad f + J_W(x)' z_W = 0, g_W(x) = 0 (exact Lagrangian
+    Hessian Q + sum_W 2 c2_i z_i E_i' E_i; one step when every active row is linear), from x0 (B, N) and the
+    multipliers z0 (B, m) (zero when None).
+
+    Every problem's system is padded to the fixed size 2N (at most N active rows; problems with more are
+    not converged), so the step of the whole batch is one stacked dense solve. The answer is a candidate
+    only: ``converged`` means the Newton iteration settled, NOT that the point is optimal -- the caller
+    accepts it only if the KKT conditions of the FULL problem hold at it (``kkt_residuals``: every dropped
+    constraint satisfied, every multiplier >= 0, stationarity, complementarity), which for a convex problem
+    makes it a global optimum. Multipliers are returned clipped at 0 (the check is then on those values)."""
+    st = settings or ActiveSetSettings()
+    B, n = batch.q.shape
+    m = batch.rhs.shape[1]
+    S = batch.structure
+    count = active.sum(axis=1)
+    order = np.argsort(~active, axis=1, kind="stable")[:, :n]  # active rows first
+    valid = np.arange(n)[None, :] < count[:, None]
+    rows_A = S.A[order] * valid[:, :, None]  # (B, n, N)
+    rows_E = S.E[order] * valid[:, :, None]
+    c2w = np.take_along_axis(batch.c2, order, axis=1) * valid
+    quad = (c2w > 0).any(axis=1)
+    x = np.array(x0, dtype=float, copy=True)
+    lam = np.zeros((B, n)) if z0 is None else np.take_along_axis(z0, order, axis=1) * valid
+    iters = np.zeros(B, dtype=int)
+    done = np.zeros(B, dtype=bool)
+    pad = np.zeros((B, n, n))
+    pad[:, np.arange(n), np.arange(n)] = ~valid
+    eye = np.arange(n)
+    for it in range(st.max_iter):
+        work = ~done
+        if not work.any():
+            break
+        w = work.nonzero()[0]
+        xw = x[w]
+        bw = batch.take(w)
+        d = np.take_along_axis(bw.slopes(xw), order[w], axis=1)
+        gW = np.take_along_axis(bw.values(xw), order[w], axis=1) * valid[w]
+        C = rows_A[w] + d[:, :, None] * rows_E[w]  # J_W(x), padded rows zero
+        K = np.empty((w.size, 2 * n, 2 * n))
+        H = K[:, :n, :n]
+        H[...] = bw.Q
+        if quad[w].any():
+            H[:, eye, eye] += np.einsum("bj,bjk->bk", 2.0 * c2w[w] * lam[w], rows_E[w])
+        K[:, :n, n:] = np.swapaxes(C, 1, 2)
+        K[:, n:, :n] = C
+        K[:, n:, n:] = pad[w]
+        # Newton for the new point (x+, z+): H x+ + C' z+ = H x - grad f(x);  C x+ = C x - g_W(x)
+        rhs = np.concatenate([_hess_shift(H, bw, xw), np.einsum("bij,bj->bi", C, xw) - gW], axis=1)
+        sol = _stacked_solve(K, rhs)
+        x_new = sol[:, :n]
+        lam[w] = sol[:, n:] * valid[w]
+        step = np.abs(x_new - xw).max(axis=1)
+        x[w] = x_new
+        iters[w] = it + 1
+        settled = ~np.isfinite(step) | ~quad[w] | (step <= st.tol * (1.0 + np.abs(x_new).max(axis=1)))
+        done[w[settled]] = True
+    raw = np.zeros((B, m))
+    np.put_along_axis(raw, order, lam * valid, axis=1)
+    z = np.maximum(raw, 0.0)
+    finite = np.isfinite(x).all(axis=1) & np.isfinite(z).all(axis=1)
+    conv = done & finite & (count <= n)
+    g = batch.values(np.where(np.isfinite(x), x, 0.0))
+    return IPMResult(x, z, np.maximum(-g, 0.0), iters, conv, raw)
+
+
+def _hess_shift(H: np.ndarray, bw: QCQPBatch, x: np.ndarray) -> np.ndarray:
+    """H x - grad f(x): the Newton system is written for the new point x + dx directly."""
+    return np.einsum("bij,bj->bi", H, x) - bw.gradient(x)
+
+
+def _stacked_solve(K: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve K_b y_b = rhs_b for the stack; a singular system gives NaN for that problem only."""
+    try:
+        return np.linalg.solve(K, rhs[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for b in range(K.shape[0]):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[b] = np.linalg.solve(K[b], rhs[b])
+        return out
+
+
 def _max_step(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
     """Largest alpha <= 1 (per row) with v + alpha dv >= 0 (v > 0)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -206,4 +306,14 @@ def _max_step(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
     return np.minimum(1.0, ratio.min(axis=1))
 
 
-__all__ = ["IPMResult", "IPMSettings", "KKTResiduals", "QCQPBatch", "QCQPStructure", "kkt_residuals", "solve_qcqp"]
+__all__ = [
+    "ActiveSetSettings",
+    "IPMResult",
+    "IPMSettings",
+    "KKTResiduals",
+    "QCQPBatch",
+    "QCQPStructure",
+    "kkt_residuals",
+    "solve_active_set",
+    "solve_qcqp",
+]

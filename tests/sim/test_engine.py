@@ -129,3 +129,49 @@ def test_fast_path_trajectory_equals_cvxpy_reference():
     ref = run(sc, PROTOCOL, PARAMS, reference=True)
     assert 0 == fast.meta["counts"]["unknown"] == ref.meta["counts"]["unknown"]
     assert float(np.abs(fast.x - ref.x).max()) < 1e-6
+
+
+@pytest.mark.slow
+def test_fig4_full_sweep():
+    """The full Fig. 4 sweep (11 shares, 12 vehicles, 1000 slots): HV-only flow 3600 veh/h, the all-IV line
+    forms its platoon at 2.5 m."""
+    points = fig4(PROTOCOL, PARAMS, lockstep=True)
+    assert [k / 10 for k in range(11)] == [p.share for p in points]
+    assert abs(3600 - points[0].throughput) < 1
+    assert points[-1].formed
+    assert abs(2.5 - points[-1].spacing) < 0.1
+
+
+@pytest.mark.slow
+def test_fig4_trajectories_equal_the_reference_on_a_longer_run():
+    """80 % IVs, 12 vehicles, 300 slots: fast and per-vehicle cvxpy positions agree to 1e-6 m up to the first
+    slot at which cvxpy reports an inaccurate answer."""
+    from provesafe.sim.scenarios import fig4_scenario
+
+    sc = fig4_scenario(0.8, n=12, steps=300)
+    fast = run(sc, PROTOCOL, PARAMS)
+    ref = run(sc, PROTOCOL, PARAMS, reference=True)
+    bad = [t for t in range(sc.steps) if any("unknown" in str(s) for s in ref.status[t])]
+    first = bad[0] if bad else sc.steps
+    assert 0 == fast.meta["counts"]["unknown"]
+    assert float(np.abs(fast.x[: first + 1] - ref.x[: first + 1]).max()) <= 1e-6
+
+
+@pytest.mark.slow
+def test_fig4_platoon_tail_loses_its_invariant_under_the_tail_only_reading():
+    """Fig. 4 at 80 % IVs (platoon 1-5, an HV behind it), reading platoon.hv-behind=tail-only: the exact replay
+    follows the float run (1e-9 m) and confirms, in rationals, the tail's invariant failing at slot 174 and its
+    MPC (5) infeasible at slot 175; with the all-a_h reading the same 180 slots show no violation."""
+    from provesafe.sim.exact import replay_exact
+    from provesafe.sim.scenarios import fig4_scenario
+
+    sc = fig4_scenario(0.8, n=12, steps=180)
+    tail_only = Interpretation({"platoon.hv-behind": "tail-only"})
+    floats = run(sc, PROTOCOL, PARAMS, tail_only)
+    replay = replay_exact(sc, PROTOCOL, PARAMS, tail_only, float_trace=floats)
+    assert replay.max_position_difference is not None and replay.max_position_difference < 1e-9
+    first = {v.property: (v.step, v.vehicle) for v in reversed(replay.violations)}
+    assert (174, 5) == first["invariant"]
+    assert (175, 5) == first["mpc-infeasible"]
+    all_ah = run(sc, PROTOCOL, PARAMS, Interpretation({"platoon.hv-behind": "all-a_h"}))
+    assert [] == all_ah.violations

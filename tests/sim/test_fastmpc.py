@@ -106,6 +106,46 @@ def test_fig4_trajectories_equal_the_cvxpy_reference():
     assert float(np.abs(fast.x - ref.x).max()) <= 1e-6
 
 
+@settings(max_examples=25, deadline=None)
+@given(states, st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80)))
+def test_warm_started_answer_equals_cvxpy(case, before):
+    """A problem solved after another one under the same key (its active set tried first) gets the cvxpy
+    reference's status and first move (1e-6)."""
+    v, vL, gap, key, kind, vd, reading = case
+    m = model(key, reading)
+    obj = Objective(kind, desired_speed=vd)
+    solver = FastMPC()
+    solver.solve_batch([(m, obj, MPCState(*before))], keys=["car"])
+    fast = solver.solve_batch([(m, obj, MPCState(v, vL, gap))], keys=["car"])[0]
+    ref = solve_mpc_cvxpy(m, obj, MPCState(v, vL, gap))
+    if ref.status.outcome is Outcome.UNKNOWN or fast.status.outcome is Outcome.UNKNOWN:
+        return
+    assert ref.status.outcome == fast.status.outcome
+    if ref.feasible:
+        assert abs(ref.first - fast.first) < 1e-6
+
+
+def test_warm_start_keeps_the_trajectories_of_the_reference():
+    """Fig. 4 at 60 % IVs (5 vehicles, 200 slots; degenerate vertices from slot ~150): the warm-started
+    path (active set, vertex and interior-point answers) gives the cold interior-point path's positions
+    (1e-8 m) throughout, and the cvxpy reference's (1e-6 m) up to the first slot where cvxpy/Clarabel
+    reports an inaccurate answer (the reference engine then brakes, so later slots are not comparable)."""
+    sc = fig4_scenario(0.6, n=5, steps=200)
+    warm = FastMPC()
+    fast = run(sc, PROTOCOL, PARAMS, solver=warm)
+    cold = run(sc, PROTOCOL, PARAMS, solver=FastMPC(warm=False))
+    ref = run(sc, PROTOCOL, PARAMS, reference=True)
+    assert warm.active_set_hits > 0.9 * warm.problems
+    assert warm.vertex_hits >= 1
+    assert 0 == warm.fallbacks == fast.meta["counts"]["unknown"] == cold.meta["counts"]["unknown"]
+    assert float(np.abs(fast.x - cold.x).max()) <= 1e-8
+    assert fast.status.tolist() == cold.status.tolist()
+    bad = [t for t in range(sc.steps) if any("unknown" in str(s) for s in ref.status[t])]
+    first = bad[0] if bad else sc.steps
+    assert first >= 150
+    assert float(np.abs(fast.x[: first + 1] - ref.x[: first + 1]).max()) <= 1e-6
+
+
 def test_lockstep_runs_equal_one_by_one_runs():
     """Shares run in lockstep (batched solves) give the traces of separate runs (up to rounding)."""
     scenarios = [fig4_scenario(s, n=5, steps=20) for s in (0.0, 0.6, 1.0)]
@@ -157,3 +197,15 @@ def test_largest_first_move_is_feasible_and_maximal(v, vL, gap, key):
 def test_status_mapping(raw, outcome):
     """Only optimal is feasible and only infeasible is infeasible; everything else is unknown."""
     assert outcome == classify(raw).outcome
+
+
+def test_reset_counters_keeps_the_caches_and_forgets_the_answers():
+    """After reset_counters the counters are zero, nothing is remembered, and the answer is unchanged."""
+    solver = FastMPC()
+    req = [(model("single.iv.follower-iv"), Objective("join"), MPCState(5.0, 5.0, 5.0))]
+    first = solver.solve_batch(req, keys=["car"])[0]
+    solver.reset_counters()
+    assert (0, 0, 0) == (solver.problems, solver.active_set_hits, solver.ipm_calls)
+    again = solver.solve_batch(req, keys=["car"])[0]
+    assert 1 == solver.problems
+    assert abs(first.first - again.first) < 1e-9
