@@ -1,12 +1,20 @@
-"""Benchmark: rigorous interval cells per second vs per-state cvxpy/Clarabel feasibility solves.
+"""Benchmark: rigorous interval cells per second vs per-state cvxpy/Clarabel solves of MPC (5), side by side.
 
-On the paper's parameters, braking-feasible for single.iv.follower-iv (10 horizon margins, gap at
-D0): (1) the vectorised outward-rounded interval bounds of every margin over a uniform grid of
-cells (case split per cell, as the engine's first stage); (2) MPC (5) solved by cvxpy + Clarabel at
-a sample of the cell centres, one state at a time, extrapolated to the same number of states. The
-ratio is (cells/s) / (states/s). Prints a table, writes benchmarks/results/certify.json.
+On the paper's parameters, braking-feasible for single.iv.follower-iv (10 horizon margins, gap at D0), a
+uniform n x n grid of cells over (v, vL) in [0, v_max]^2 with exact rational edges:
 
-Usage: PYTHONPATH=. python benchmarks/certify.py [--cells-per-axis 512] [--solves 40]
+1. the engine's first stage (``certify.grid``): monotonicity of every margin proved per region between the
+   clip thresholds (exact rational arithmetic; timed separately as "setup", with the symbolic caches
+   cleared first), then every cell's lower bound from one outward-rounded corner value -- on one core;
+2. for reference, the previous first stage (``bounds.margin_bounds``: per-cell case split and outward-rounded
+   interval arithmetic) over the same cells;
+3. the same states decided one by one by cvxpy + Clarabel (a random sample of the cell centres, gap at the
+   hypothesis bound D0(v, vL)): MPC (5) as a pure feasibility problem (zero objective), and MPC (5) with the
+   Table I follow objective; the per-state time is extrapolated to the grid (labelled so).
+
+Ratios: cells/s of (1) divided by states/s of (3). Prints a table, writes benchmarks/results/certify.json.
+
+Usage: PYTHONPATH=. python benchmarks/certify.py [--cells-per-axis 512 1024] [--solves 40] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -15,16 +23,18 @@ import argparse
 import datetime
 import os
 import platform
+import statistics
 import time
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from provesafe.certify.bounds import margin_bounds
-from provesafe.certify.interval import Interval
+from provesafe.certify import bounds, grid
+from provesafe.certify.cells import enclosure, root_grid, uniform_edges
 from provesafe.certify.margins import build_problem
-from provesafe.certify.mpc import MPCState, Objective, build_model, solve_mpc_cvxpy
+from provesafe.certify.mpc import MPCState, Objective, build_model, solve_feasibility_cvxpy, solve_mpc_cvxpy
 from provesafe.compile import exact_function
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
@@ -32,63 +42,104 @@ from provesafe.protocols import get_protocol
 from provesafe.verdict import write_json_atomic
 
 
-def grid_env(n: int, vmax: float) -> dict[str, Interval]:
-    edges = np.linspace(0.0, vmax, n + 1)
-    lo_e, hi_e = np.nextafter(edges[:-1], -np.inf), np.nextafter(edges[1:], np.inf)  # enclose i*vmax/n
-    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    return {"v": Interval(lo_e[i.ravel()], hi_e[i.ravel()]), "vL": Interval(lo_e[j.ravel()], hi_e[j.ravel()])}
+def _clear_caches() -> None:
+    grid._PLANS.clear()
+    for fn in (grid._term_poly, bounds.case_expr, bounds.case_nodes, bounds.decision_expr):
+        fn.cache_clear()
+
+
+def _grid_run(problem: Any, n: int, repeats: int) -> dict[str, Any]:
+    edges = [uniform_edges(lo, hi, n) for lo, hi in problem.box]
+    _clear_caches()
+    t0 = time.perf_counter()
+    plan = grid.plan_for(problem)
+    setup = time.perf_counter() - t0
+    times, lows = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lows = grid.lower_bounds(plan, edges)
+        times.append(time.perf_counter() - t0)
+    assert lows is not None
+    worst = np.minimum.reduce(list(lows.values()))
+    t = statistics.median(times)
+    cells = n * n
+    return {"cells_per_axis": n, "cells": cells, "setup_seconds": setup, "seconds": t, "seconds_all": times,
+            "cells_per_second": cells / t, "cells_per_second_with_setup": cells / (t + setup),
+            "certified": int((worst >= 0).sum()), "negative_lower_bound": int(((worst < 0) & np.isfinite(worst)).sum()),
+            "no_proof": int(np.isinf(worst).sum())}
+
+
+def _previous_run(problem: Any, n: int) -> dict[str, Any]:
+    cells = root_grid([uniform_edges(lo, hi, n) for lo, hi in problem.box])
+    env = enclosure(cells, problem.names)
+    t0 = time.perf_counter()
+    ok = np.ones(len(cells), dtype=bool)
+    for m in problem.margins.values():
+        ok &= bounds.margin_bounds(m, env).lo >= 0
+    t = time.perf_counter() - t0
+    return {"cells": len(cells), "seconds": t, "cells_per_second": len(cells) / t, "certified": int(ok.sum()),
+            "note": "symbolic case pieces warm from the grid run (as in the session-1 benchmark)"}
+
+
+def _solver_run(problem: Any, protocol: Any, params: Any, n: int, solves: int) -> dict[str, Any]:
+    model = build_model(protocol, "single.iv.follower-iv", Interpretation(), params, params.horizon)
+    gap_of = exact_function(problem.state["gap"], ["v", "vL"])
+    edges = uniform_edges(Fraction(0), params.iv.v_max, n)
+    rng = np.random.default_rng(0)
+    picks = rng.integers(0, n, size=(solves, 2))
+    states = []
+    for i, j in picks:
+        v, vL = (edges[i] + edges[i + 1]) / 2, (edges[j] + edges[j + 1]) / 2
+        states.append(MPCState(float(v), float(vL), float(gap_of(v, vL))))
+    out: dict[str, Any] = {"sample": solves}
+    for name, solve in (("feasibility", lambda s: solve_feasibility_cvxpy(model, s)),
+                        ("follow", lambda s: solve_mpc_cvxpy(model, Objective("follow"), s))):
+        solve(MPCState(10.0, 10.0, 12.0))  # compile the DPP problem once, not timed
+        statuses: dict[str, int] = {}
+        t0 = time.perf_counter()
+        for s in states:
+            label = solve(s).status.label
+            statuses[label] = statuses.get(label, 0) + 1
+        per = (time.perf_counter() - t0) / solves
+        out[name] = {"seconds_per_state": per, "states_per_second": 1.0 / per, "statuses": statuses}
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cells-per-axis", type=int, default=512)
+    ap.add_argument("--cells-per-axis", type=int, nargs="+", default=[512, 1024])
     ap.add_argument("--solves", type=int, default=40)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     protocol, params = get_protocol("lmk"), load_params("paper")
     problem = build_problem(protocol, params, "braking-feasible", "single.iv.follower-iv", Interpretation(), None)
-    n = args.cells_per_axis
-    env = grid_env(n, float(params.iv.v_max))
-    cells = n * n
-    for m in problem.margins.values():  # warm the symbolic caches (case pieces), not timed
-        margin_bounds(m, grid_env(64, float(params.iv.v_max)))
-    t0 = time.perf_counter()
-    certified = np.ones(cells, dtype=bool)
-    for m in problem.margins.values():
-        certified &= margin_bounds(m, env).lo >= 0
-    t_cells = time.perf_counter() - t0
-    cells_per_s = cells / t_cells
-
-    model = build_model(protocol, "single.iv.follower-iv", Interpretation(), params, params.horizon)
-    gap_of = exact_function(problem.state["gap"], ["v", "vL"])
-    rng = np.random.default_rng(0)
-    idx = rng.choice(cells, size=args.solves, replace=False)
-    solve_mpc_cvxpy(model, Objective("follow"), MPCState(10.0, 10.0, float(gap_of(Fraction(10), Fraction(10)))))
-    t0 = time.perf_counter()
-    statuses: dict[str, int] = {}
-    for k in idx:
-        v = (float(env["v"].lo[k]) + float(env["v"].hi[k])) / 2
-        vL = (float(env["vL"].lo[k]) + float(env["vL"].hi[k])) / 2
-        gap = float(gap_of(Fraction(v), Fraction(vL)))
-        res = solve_mpc_cvxpy(model, Objective("follow"), MPCState(v, vL, gap))
-        statuses[res.status.label] = statuses.get(res.status.label, 0) + 1
-    t_solve = (time.perf_counter() - t0) / args.solves
-    states_per_s = 1.0 / t_solve
-    out = {
-        "benchmark": "certify", "date": datetime.date.today().isoformat(), "machine": platform.platform(),
-        "cpus": os.cpu_count(), "params": "paper", "claim": "braking-feasible", "rule": "single.iv.follower-iv",
-        "margins": len(problem.margins), "cells": cells, "cells_seconds": t_cells,
-        "rigorous_cells_per_second": cells_per_s, "certified_at_first_stage": int(certified.sum()),
-        "cvxpy_sample": args.solves, "cvxpy_seconds_per_state": t_solve, "cvxpy_states_per_second": states_per_s,
-        "cvxpy_statuses": statuses, "ratio": cells_per_s / states_per_s,
-        "cvxpy_extrapolated_seconds_for_all_cells": t_solve * cells,
-    }
-    print(f"{'measure':44s} {'value':>14s}")
-    print(f"{'cells (one core, all 10 margins)':44s} {cells:>14d}")
-    print(f"{'rigorous interval cells / s':44s} {cells_per_s:>14.4g}")
-    print(f"{'cvxpy/Clarabel MPC (5) solves / s':44s} {states_per_s:>14.4g}")
-    print(f"{'ratio':44s} {out['ratio']:>14.4g}")
-    extrapolated = out["cvxpy_extrapolated_seconds_for_all_cells"]
-    print(f"{'cvxpy time for all cells, extrapolated [s]':44s} {extrapolated:>14.4g}")
+    runs = [_grid_run(problem, n, args.repeats) for n in args.cells_per_axis]
+    previous = _previous_run(problem, args.cells_per_axis[0])
+    solver = _solver_run(problem, protocol, params, args.cells_per_axis[0], args.solves)
+    base = solver["feasibility"]["states_per_second"]
+    for r in runs:
+        r["ratio_vs_cvxpy_feasibility"] = r["cells_per_second"] / base
+        r["ratio_vs_cvxpy_feasibility_with_setup"] = r["cells_per_second_with_setup"] / base
+        r["ratio_vs_cvxpy_follow"] = r["cells_per_second"] / solver["follow"]["states_per_second"]
+        r["cvxpy_extrapolated_seconds_for_all_cells"] = r["cells"] * solver["feasibility"]["seconds_per_state"]
+    out = {"benchmark": "certify", "date": datetime.date.today().isoformat(), "machine": platform.platform(),
+           "cpus": os.cpu_count(), "params": "paper", "claim": "braking-feasible", "rule": "single.iv.follower-iv",
+           "margins": len(problem.margins), "grid": runs, "previous_first_stage": previous, "cvxpy": solver}
+    print(f"{'measure':58s} {'value':>12s}")
+    for r in runs:
+        n = r["cells_per_axis"]
+        print(f"{f'grid {n}^2: rigorous cells / s (one core, setup excluded)':58s} {r['cells_per_second']:>12.4g}")
+        print(f"{f'grid {n}^2: region proofs (setup, once per problem) [s]':58s} {r['setup_seconds']:>12.3g}")
+        print(f"{f'grid {n}^2: rigorous cells / s including the setup':58s} {r['cells_per_second_with_setup']:>12.4g}")
+        print(f"{f'grid {n}^2: certified / negative bound / no proof':58s} "
+              f"{r['certified']:>6d}/{r['negative_lower_bound']}/{r['no_proof']}")
+        print(f"{f'grid {n}^2: ratio vs cvxpy feasibility (with setup)':58s} "
+              f"{r['ratio_vs_cvxpy_feasibility']:>8.4g} ({r['ratio_vs_cvxpy_feasibility_with_setup']:.4g})")
+        print(f"{f'grid {n}^2: ratio vs cvxpy follow objective':58s} {r['ratio_vs_cvxpy_follow']:>12.4g}")
+    print(f"{'previous first stage (margin_bounds), cells / s':58s} {previous['cells_per_second']:>12.4g}")
+    for name in ("feasibility", "follow"):
+        s = solver[name]
+        print(f"{f'cvxpy/Clarabel MPC (5) {name}: solves / s':58s} {s['states_per_second']:>12.4g}  {s['statuses']}")
     write_json_atomic(Path(__file__).parent / "results" / "certify.json", out)
 
 

@@ -52,16 +52,45 @@ def branch(node: sp.Expr, decision: int) -> sp.Expr:
 
 @functools.lru_cache(maxsize=65536)
 def case_expr(expr: sp.Expr, pattern: tuple[int, ...]) -> sp.Expr:
-    """*expr* with every decided node replaced by its branch, expanded."""
+    """*expr* with every decided node replaced by its branch, expanded.
+
+    The undecided nodes stand in as dummy symbols while the rest is rebuilt and expanded, then are put back
+    unevaluated (``evaluate=False``): the same value, without sympy's costly re-simplification of every
+    Max/Min it rebuilds."""
     nodes = case_nodes(expr)
     mapping = {n: branch(n, d) for n, d in zip(nodes, pattern, strict=True) if d != UNDECIDED}
-    out = expr
-    for _ in range(len(nodes) + 1):
-        nxt = out.xreplace(mapping)
-        if nxt == out:
-            break
-        out = nxt
-    return sp.expand(out)
+    undecided = [n for n, d in zip(nodes, pattern, strict=True) if d == UNDECIDED]
+    if not undecided:
+        out = expr
+        for _ in range(len(nodes) + 1):
+            nxt = out.xreplace(mapping)
+            if nxt == out:
+                break
+            out = nxt
+        return sp.expand(out)
+    dummies: dict[sp.Expr, sp.Dummy] = {}
+    back: dict[sp.Dummy, sp.Expr] = {}
+
+    def rewrite(e: sp.Expr) -> sp.Expr:
+        if e in mapping:
+            return rewrite(mapping[e])
+        if not e.args:
+            return e
+        args = [rewrite(a) for a in e.args]
+        if isinstance(e, CASE_NODES):
+            if e not in dummies:
+                inner = [_put_back(a, back) for a in args]
+                node = e if inner == list(e.args) else e.func(*inner, evaluate=False)
+                dummies[e] = sp.Dummy("case")
+                back[dummies[e]] = node
+            return dummies[e]
+        return e if args == list(e.args) else e.func(*args)
+
+    return _put_back(sp.expand(rewrite(expr)), back)
+
+
+def _put_back(e: sp.Expr, back: dict[sp.Dummy, sp.Expr]) -> sp.Expr:
+    return e.xreplace(back) if back and e.has(*back) else e
 
 
 @functools.lru_cache(maxsize=16384)

@@ -4,21 +4,31 @@ A cell is a closed box with exact rational bounds; its ``path`` (the root-grid i
 of splits) lets a checker rebuild its bounds and confirm that the cells tile the box.
 
 Deciding a cell (``decide``):
+0. on the root grid (a product grid), ``grid``: the margins' monotonicity is proved per region between the
+   clip thresholds (exact rational arithmetic), so a cell's minimum is one corner value, bounded with outward
+   rounding; a cell whose corner bound is >= 0 for every margin is ``certified`` (see ``grid`` for why);
 1. vectorised float interval bounds of every margin, case-split per cell (``bounds``): a cell whose
    lower bound is >= 0 for every margin is ``certified``; a cell on which some constraint fails
    everywhere is ``vacuous`` (no admissible state);
 2. the margins still open get an exact rational lower bound (``exact.lower_bound``: monotone
-   corners, exact intervals); all >= 0: ``certified``;
+   corners, exact intervals; then ``exact.split_certifies``: the cell split along its undecided clips, each
+   case region closed by factor signs); all >= 0: ``certified``;
 3. exact evaluation at the corners, the centre, the exact minimising corner and a float minimiser
    (a suggestion only): an admissible point with an exact margin < 0 makes the cell ``refuted``;
 4. otherwise the cell is split (at a clip threshold inside it, else at the midpoint of its widest
-   side) until the depth limit, then it is ``unknown``.
+   side) until the depth limit, then it is ``unknown``; also ``unknown`` (with the reason): a cell whose
+   open margins and undecided curved clips stayed the same for ``STALL_LIMIT`` splits, and cells beyond the
+   exact-stage budget ``MAX_EXACT_CELLS`` (both deterministic: no wall clock involved).
+A float screen of each open cell's corners and centre comes first: the most negative float point is checked
+exactly and, if it is an exact counterexample, the cell is ``refuted`` at once (the floats only choose
+which points to check).
 Refuted cells are split too (to ``refine`` levels) so the refuted volume shrinks around the
 counterexamples.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 from collections.abc import Sequence
@@ -38,6 +48,9 @@ from .margins import Problem
 ExactCell = tuple[tuple[Fraction, Fraction], ...]
 CERTIFIED, REFUTED, UNKNOWN, VACUOUS = "certified", "refuted", "unknown", "vacuous"
 
+MAX_EXACT_CELLS = 2500
+"""Default budget of cells per problem that enter the exact stage (see ``decide``)."""
+
 
 @dataclass
 class Cell:
@@ -52,6 +65,10 @@ class Cell:
     point: tuple[Fraction, ...] | None = None
     margin_at_point: Fraction | None = None
     worst_label: str | None = None
+    signature: tuple[Any, ...] | None = None
+    """What kept the parent open (open margins and their undecided case nodes); see ``STALL_LIMIT``."""
+    stall: int = 0
+    """How many consecutive splits left that unchanged."""
 
     @property
     def depth(self) -> int:
@@ -67,8 +84,8 @@ class Cell:
         lo, hi = self.bounds[dim]
         left = tuple((lo, at) if i == dim else b for i, b in enumerate(self.bounds))
         right = tuple((at, hi) if i == dim else b for i, b in enumerate(self.bounds))
-        return (Cell(left, self.root, (*self.splits, (dim, at, 0))),
-                Cell(right, self.root, (*self.splits, (dim, at, 1))))
+        return (Cell(left, self.root, (*self.splits, (dim, at, 0)), signature=self.signature, stall=self.stall),
+                Cell(right, self.root, (*self.splits, (dim, at, 1)), signature=self.signature, stall=self.stall))
 
 
 def uniform_edges(lo: Fraction, hi: Fraction, n: int) -> list[Fraction]:
@@ -148,6 +165,8 @@ class Decision:
     unsupported: list[str] = field(default_factory=list)
     truncated: bool = False
     timed_out: bool = False
+    exact_cells: int = 0
+    exact_budget_hit: bool = False
 
 
 def _corners(cell: ExactCell) -> list[tuple[Fraction, ...]]:
@@ -204,6 +223,7 @@ class _Exact:
         self.margins = {k: exact_function(m, names) for k, m in problem.margins.items()}
         self.constraints = [exact_function(c, names) for c in problem.constraints]
         self.floats = {k: numpy_function(m, names) for k, m in problem.margins.items()}
+        self.constraint_floats = [numpy_function(c, names) for c in problem.constraints]
         self._pieces: dict[sp.Expr, Any] = {}
 
     def admissible(self, point: tuple[Fraction, ...]) -> bool:
@@ -229,11 +249,13 @@ def _rational(x: Any) -> Fraction:
 
 def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
            max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None,
-           deadline: float | None = None) -> Decision:
+           deadline: float | None = None, max_exact: int = MAX_EXACT_CELLS) -> Decision:
     """Decide *problem* over its box (see the module docstring).
 
     deadline: a ``time.monotonic()`` instant after which every cell not yet decided is ``unknown``
-    ("time budget exhausted"); None (the default) keeps the run deterministic.
+    ("time budget exhausted"); None (the default) keeps the run deterministic. max_exact: how many cells may
+    enter the exact rational stage (the costly per-cell Python path); later ones are ``unknown`` with that
+    reason -- deterministic, since the cells are processed in a fixed order.
     """
     refine = depth if refine is None else refine
     ex = _Exact(problem)
@@ -243,12 +265,36 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
     work = root_grid(edges)
     out = Decision(cells=[], edges=edges)
     total = len(work)
+    fast = _fast_stage(problem, edges)
     while work:
         env = enclosure(work, names)
         from .bounds import constraint_upper
 
         vacuous = constraint_upper(problem.constraints, env)
+        if fast is not None:  # root grid: cells whose proved-monotone corner bound is >= 0 are certified
+            flo = np.minimum.reduce([fast[k] for k in labels]) if labels else np.zeros(len(work))
+            keep: list[int] = []
+            for i, cell in enumerate(work):
+                if not vacuous[i] and flo[i] >= 0:
+                    cell.status, cell.method, cell.lower = CERTIFIED, "monotone-corner", float(flo[i])
+                    out.cells.append(cell)
+                else:
+                    keep.append(i)
+            certified_idx = [i for i in range(len(work)) if not vacuous[i] and flo[i] >= 0]
+            if certified_idx:  # the least corner bound: its exact corner values are the worst margin found
+                low = min(certified_idx, key=lambda i: flo[i])
+                _search(ex, labels, _corners(work[low].bounds), out, {}, exact_all=True)
+            fast_rest = {k: fast[k][keep] for k in labels}
+            work = [work[i] for i in keep]
+            vacuous = vacuous[keep]
+            env = {n: Interval(iv.lo[keep], iv.hi[keep]) for n, iv in env.items()}
+            fast = None
+        else:
+            fast_rest = None
         mb = {k: margin_bounds(problem.margins[k], env) for k in labels}
+        if fast_rest is not None:
+            for k in labels:
+                mb[k].lo = np.maximum(mb[k].lo, fast_rest[k])
         nxt: list[Cell] = []
         for i, cell in enumerate(work):
             if deadline is not None and time.monotonic() > deadline:
@@ -264,6 +310,31 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                 continue
             lows = {k: float(mb[k].lo[i]) for k in labels}
             open_labels = [k for k in labels if not lows[k] >= 0]
+            if open_labels:  # a float screen of the corners and the centre, then the exact check of the worst
+                quick = _search(ex, open_labels, [*_corners(cell.bounds), _centre(cell.bounds)], out, {},
+                                below=-SCREEN_TOL)
+                if quick is not None:
+                    cell.status, cell.method = REFUTED, "exact counterexample"
+                    cell.point, cell.margin_at_point, cell.worst_label = quick
+                    cell.lower = min(lows.values())
+                    if cell.depth < refine and total < max_cells:
+                        exprs = [exact.exact_case(problem.margins[k], names, cell.bounds) for k in open_labels]
+                        dim, at = _split_choice(problem, cell, exprs)
+                        nxt.extend(cell.split(dim, at))
+                        total += 1
+                    else:
+                        out.cells.append(cell)
+                    continue
+            if open_labels and out.exact_cells >= max_exact:
+                cell.status, cell.method = UNKNOWN, (
+                    f"exact-stage budget exhausted ({max_exact} cells per problem): not bounded exactly")
+                cell.lower = min(lows.values())
+                out.truncated = True
+                out.exact_budget_hit = True
+                out.cells.append(cell)
+                continue
+            if open_labels:
+                out.exact_cells += 1
             method = "float-interval"
             open_exprs: list[sp.Expr] = []
             candidates: list[tuple[Fraction, ...]] = []
@@ -278,8 +349,10 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                     still_open.append(k)
                     open_exprs.append(e)
                     continue
+                if b.lo < 0 and cell.stall == 0 and exact.split_certifies(e, names, cell.bounds):
+                    b = exact.ExactBound(Fraction(0), None, "case-split-signs")
                 if b.lo >= 0:
-                    method = "exact-bound"
+                    method = "exact-bound" if b.method != "case-split-signs" else "exact-case-split"
                     lows[k] = max(lows[k], _down_float(b.lo))
                     if (b.point is not None and (out.worst is None or b.lo < out.worst[0])
                             and ex.admissible(b.point)):
@@ -306,20 +379,71 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
             if found is not None:
                 cell.status, cell.method = REFUTED, "exact counterexample"
                 cell.point, cell.margin_at_point, cell.worst_label = found
-            can_split = cell.depth < (refine if found is not None else depth) and total < max_cells
+            sig = _signature(still_open, open_exprs)
+            if found is None and sig is not None and sig == cell.signature:
+                cell.stall += 1
+            else:
+                cell.stall = 0
+            cell.signature = sig
+            stalled = found is None and cell.stall >= STALL_LIMIT
+            can_split = (cell.depth < (refine if found is not None else depth) and total < max_cells
+                         and not stalled)
             if can_split:
                 dim, at = _split_choice(problem, cell, open_exprs)
                 nxt.extend(cell.split(dim, at))
                 total += 1
                 continue
             if found is None:
-                cell.status, cell.method = UNKNOWN, (
-                    "depth limit reached" if cell.depth >= depth else "cell budget exhausted")
-                if cell.depth < depth:
-                    out.truncated = True
+                if stalled and cell.depth < depth:
+                    cell.status, cell.method = UNKNOWN, (
+                        f"no progress in {STALL_LIMIT} splits: the margin stays undecided where the case node(s) "
+                        f"{_node_text(sig)} change branch on a curve through the cell (interval bounds "
+                        "cannot separate a margin that is 0 or nearly 0 there)")
+                else:
+                    cell.status, cell.method = UNKNOWN, (
+                        "depth limit reached" if cell.depth >= depth else "cell budget exhausted")
+                    if cell.depth < depth:
+                        out.truncated = True
             out.cells.append(cell)
         work = nxt
     return out
+
+
+STALL_LIMIT = 3
+"""A cell is not split further (it is ``unknown``, with the reason) when the same margins stayed open with the
+same undecided multi-variable case nodes for this many consecutive splits: splitting along a curve where a clip
+changes branch and the margin is ~0 only multiplies cells (2^depth per root cell on the curve) without
+deciding any. Deterministic: it depends on the cells only, never on time."""
+
+
+def _signature(labels: Sequence[str], exprs: Sequence[sp.Expr]) -> tuple[Any, ...] | None:
+    """The open margins and their undecided case nodes that are not one-variable thresholds; None if there
+    are none (then a split can still fix a clip at a threshold and is progress)."""
+    nodes = frozenset(n for e in exprs for n in case_nodes(e) if len(n.free_symbols) > 1)
+    if not nodes:
+        return None
+    return (frozenset(labels), nodes)
+
+
+@functools.lru_cache(maxsize=1024)
+def _node_text(sig: tuple[Any, ...] | None) -> str:
+    nodes = list(sig[1]) if sig else []
+    first = str(min(nodes, key=sp.count_ops)) if nodes else ""
+    more = f" (+{len(nodes) - 1} more)" if len(nodes) > 1 else ""
+    return (first if len(first) <= 120 else first[:117] + "...") + more
+
+
+def _fast_stage(problem: Problem, edges: Sequence[Sequence[Fraction]]) -> dict[str, np.ndarray] | None:
+    """Lower bounds of every margin over the root grid from ``grid`` (monotonicity proved per region, then one
+    outward-rounded corner value per cell), flattened in the root-grid order; None when it does not apply."""
+    from . import grid
+
+    try:
+        plan = grid.plan_for(problem)
+        bounds = grid.lower_bounds(plan, edges)
+    except (sp.PolynomialError, exact.ExactUnsupported, ValueError, TypeError):
+        return None
+    return {k: b.reshape(-1) for k, b in bounds.items()}
 
 
 def _down_float(x: Fraction) -> float:
@@ -327,18 +451,22 @@ def _down_float(x: Fraction) -> float:
 
 
 def _search(ex: _Exact, labels: list[str], points: list[tuple[Fraction, ...]], out: Decision,
-            pieces: dict[str, sp.Expr]) -> tuple[tuple[Fraction, ...], Fraction, str] | None:
-    """The admissible point with the least exact margin < 0 among *points*, if any.
+            pieces: dict[str, sp.Expr], exact_all: bool = False,
+            below: float | None = None) -> tuple[tuple[Fraction, ...], Fraction, str] | None:
+    """The admissible point with the least exact margin < 0 among the few most promising *points*, if any.
 
-    pieces: the margins simplified on the cell (equal to them on the cell, cheaper to evaluate);
-    every counterexample is replayed on the original claim afterwards.
+    The points are ranked by a float evaluation (a suggestion only); the ones whose float margin is below
+    *below* (default ``SCREEN_TOL``; at most ``SCREEN_POINTS`` of them; all with *exact_all*) are checked exactly --
+    admissibility and margins in rational arithmetic -- so nothing here rests on the floats. pieces: the
+    margins simplified on the cell (equal to them on the cell, cheaper to evaluate); every counterexample is
+    replayed on the original claim afterwards.
     """
+    pts = list(dict.fromkeys(points))
+    if not pts:
+        return None
+    chosen = pts if exact_all else _screen(ex, labels, pts, SCREEN_TOL if below is None else below)
     best: tuple[tuple[Fraction, ...], Fraction, str] | None = None
-    seen = set()
-    for p in points:
-        if p in seen:
-            continue
-        seen.add(p)
+    for p in chosen:
         try:
             if not ex.admissible(p):
                 continue
@@ -350,7 +478,32 @@ def _search(ex: _Exact, labels: list[str], points: list[tuple[Fraction, ...]], o
                     best = (p, m, k)
         except exact.ExactUnsupported:
             continue
+        if best is not None and below is not None:  # the quick screen stops at its first exact counterexample
+            break
     return best
+
+
+SCREEN_TOL = 1e-9
+"""Float margins [m] below this are checked exactly (float rounding of margins near 0 is far below it)."""
+SCREEN_POINTS = 4
+
+
+def _screen(ex: _Exact, labels: list[str], pts: list[tuple[Fraction, ...]], below: float) -> list[tuple[Fraction, ...]]:
+    """The points worth an exact check: float-admissible (within SCREEN_TOL) with float margin < *below*, least
+    float margin first."""
+    cols = [np.array([float(p[j]) for p in pts]) for j in range(len(pts[0]))]
+    try:
+        with np.errstate(all="ignore"):
+            worst = np.full(len(pts), np.inf)
+            for k in labels:
+                worst = np.minimum(worst, np.broadcast_to(np.asarray(ex.floats[k](*cols), dtype=float), worst.shape))
+            ok = np.ones(len(pts), dtype=bool)
+            for c in ex.constraint_floats:
+                ok &= np.broadcast_to(np.asarray(c(*cols), dtype=float), ok.shape) >= -SCREEN_TOL
+    except (TypeError, ValueError, ZeroDivisionError):  # no float evaluator: check every point exactly
+        return pts
+    order = [int(i) for i in np.argsort(worst, kind="stable") if ok[i] and worst[i] < below]
+    return [pts[i] for i in order[:SCREEN_POINTS]]
 
 
 def undecided_nodes(expr: sp.Expr, pattern: tuple[int, ...]) -> list[sp.Expr]:

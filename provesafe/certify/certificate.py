@@ -5,8 +5,10 @@ splits that lead to it, exact ``"p/q"`` bounds, status, the lower bound the engi
 summary. ``check(data)`` re-verifies it without the float code: it rebuilds each problem from the
 protocol and parameters, confirms the protocol hash, rebuilds every cell's bounds from the edges
 and splits, confirms that the cells tile the box (a complete split tree over the root grid),
-re-bounds every certified cell in exact rational interval arithmetic (``exact``; a cell the exact
-bound cannot close is bisected up to ``EXACT_SPLITS`` levels), replays every counterexample
+re-bounds every certified cell in exact rational interval arithmetic (``exact``: monotone corners, exact
+intervals, and the case-split sign argument ``exact.split_certifies``; a cell these cannot close is bisected
+up to ``EXACT_SPLITS`` levels) -- it never uses the float code nor the engine's ``grid`` stage, so a cell
+certified there is re-proved by different means -- replays every counterexample
 exactly, and recomputes the counts and volume fractions.
 """
 
@@ -191,7 +193,7 @@ def _certified_ok(problem: Problem, cell: tuple[tuple[Fraction, Fraction], ...],
 def _margin_ok(m: Any, names: Sequence[str], cell: tuple[tuple[Fraction, Fraction], ...], splits: int) -> bool:
     try:
         piece = exact.exact_case(m, names, cell)
-        if exact.lower_bound(piece, names, cell).lo >= 0:
+        if exact.lower_bound(piece, names, cell).lo >= 0 or exact.split_certifies(piece, names, cell):
             return True
     except exact.ExactUnsupported:
         return False

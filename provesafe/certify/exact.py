@@ -1,6 +1,8 @@
 """Exact rational interval arithmetic (``fractions.Fraction``), independent of the float code.
 
-Used for the few cells the vectorised float bounds leave open, and by the certificate checker.
+Used for the few cells the vectorised float bounds leave open, and by the certificate checker. The interval
+ends are python-flint ``fmpq`` rationals (exact, like ``Fraction``, about ten times faster); results leave this
+module as ``Fraction``.
 ``bound(expr, cell)`` is the natural interval extension of the sympy tree over a cell of exact
 rational bounds; ``lower_bound(expr, names, cell)`` sharpens it for polynomial pieces: a variable
 whose partial derivative has a fixed sign on the cell is moved to the end where the polynomial is
@@ -12,11 +14,14 @@ minimum at one of its ends (both are bounded).
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import sympy as sp
+from flint import fmpq
 
 ExactBox = Sequence[tuple[Fraction, Fraction]]
 
@@ -29,8 +34,8 @@ class ExactUnsupported(Exception):
 class FI:
     """A closed interval with exact rational ends."""
 
-    lo: Fraction
-    hi: Fraction
+    lo: Any
+    hi: Any
 
     def __add__(self, o: FI) -> FI:
         return FI(self.lo + o.lo, self.hi + o.hi)
@@ -41,11 +46,11 @@ class FI:
 
     def power(self, n: int) -> FI:
         if n == 0:
-            return FI(Fraction(1), Fraction(1))
+            return FI(fmpq(1), fmpq(1))
         if n % 2 == 1:
             return FI(self.lo ** n, self.hi ** n)
         a, b = abs(self.lo), abs(self.hi)
-        lo = Fraction(0) if self.lo <= 0 <= self.hi else min(a, b)
+        lo = fmpq(0) if self.lo <= 0 <= self.hi else min(a, b)
         return FI(lo ** n, max(a, b) ** n)
 
 
@@ -55,7 +60,7 @@ def bound(expr: sp.Expr, env: Mapping[str, FI]) -> FI:
     if isinstance(e, sp.Symbol):
         return env[e.name]
     if isinstance(e, sp.Rational):
-        c = Fraction(int(e.p), int(e.q))
+        c = fmpq(int(e.p), int(e.q))
         return FI(c, c)
     if isinstance(e, sp.Add):
         out = bound(e.args[0], env)
@@ -77,7 +82,7 @@ def bound(expr: sp.Expr, env: Mapping[str, FI]) -> FI:
     if isinstance(e, sp.Abs):
         x = bound(e.args[0], env)
         a, b = abs(x.lo), abs(x.hi)
-        return FI(Fraction(0) if x.lo <= 0 <= x.hi else min(a, b), max(a, b))
+        return FI(fmpq(0) if x.lo <= 0 <= x.hi else min(a, b), max(a, b))
     raise ExactUnsupported(f"no exact interval rule for {type(e).__name__}: {e}")
 
 
@@ -94,7 +99,20 @@ def _bound2(expr: sp.Expr, env: Mapping[str, FI]) -> FI:
 
 
 def env_of(names: Sequence[str], cell: ExactBox) -> dict[str, FI]:
-    return {n: FI(lo, hi) for n, (lo, hi) in zip(names, cell, strict=True)}
+    return {n: FI(_q(lo), _q(hi)) for n, (lo, hi) in zip(names, cell, strict=True)}
+
+
+def _q(x: Any) -> Any:
+    """An exact rational as ``fmpq``."""
+    x = Fraction(x)
+    return fmpq(x.numerator, x.denominator)
+
+
+def _f(x: Any) -> Fraction:
+    """An ``fmpq`` (or any exact rational) as ``Fraction``."""
+    if isinstance(x, Fraction):
+        return x
+    return Fraction(int(x.p), int(x.q))
 
 
 @functools.lru_cache(maxsize=4096)
@@ -136,7 +154,7 @@ def _monotone(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI]) -> dict
             iv = fixed[n]
             if iv.lo == iv.hi:
                 continue
-            gb = _bound2(g, fixed) if g != 0 else FI(Fraction(0), Fraction(0))
+            gb = _bound2(g, fixed) if g != 0 else FI(fmpq(0), fmpq(0))
             if gb.lo >= 0:
                 fixed[n], changed = FI(iv.lo, iv.lo), True
             elif gb.hi <= 0:
@@ -146,7 +164,7 @@ def _monotone(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI]) -> dict
     return fixed
 
 
-def _lower(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI], depth: int) -> tuple[Fraction, dict[str, FI]]:
+def _lower(expr: sp.Expr, names: tuple[str, ...], env: dict[str, FI], depth: int) -> tuple[Any, dict[str, FI]]:
     fixed = _monotone(expr, names, env)
     best = _bound2(expr, fixed).lo
     if depth <= 0 or all(fixed[n].lo == fixed[n].hi for n in names):
@@ -174,11 +192,11 @@ def lower_bound(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> ExactBou
         return ExactBound(best.lo, None, "max-of-pieces")
     env = env_of(names, cell)
     if _gradient(expr, names) is None:
-        return ExactBound(bound(expr, env).lo, None, "interval")
+        return ExactBound(_f(bound(expr, env).lo), None, "interval")
     lo, fixed = _lower(expr, names, env, 2)
     if all(fixed[n].lo == fixed[n].hi for n in names):
-        return ExactBound(lo, tuple(fixed[n].lo for n in names), "monotone-corner")
-    return ExactBound(lo, None, "monotone-concave")
+        return ExactBound(_f(lo), tuple(_f(fixed[n].lo) for n in names), "monotone-corner")
+    return ExactBound(_f(lo), None, "monotone-concave")
 
 
 def exact_pattern(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> tuple[int, ...]:
@@ -199,3 +217,126 @@ def exact_case(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> sp.Expr:
     from .bounds import case_expr
 
     return case_expr(expr, exact_pattern(expr, names, cell))
+
+
+MAX_SPLIT_NODES = 4
+"""At most this many undecided Max/Min/Abs nodes are split by ``split_certifies`` (2^n case regions)."""
+
+
+@functools.lru_cache(maxsize=16384)
+def _factors(expr: sp.Expr) -> tuple[Fraction, tuple[tuple[sp.Expr, int], ...]] | None:
+    """(rational content, ((irreducible factor, multiplicity), ...)) of a polynomial; None if not one."""
+    syms = sorted(expr.free_symbols, key=lambda s: s.name)  # type: ignore[attr-defined]
+    if expr.has(sp.Max, sp.Min, sp.Abs):
+        return None
+    if not syms:
+        if not expr.is_Rational:
+            return None
+        return Fraction(int(expr.p), int(expr.q)), ()  # type: ignore[attr-defined]
+    if not expr.is_polynomial(*syms):
+        return None
+    try:
+        c, facs = sp.factor_list(sp.expand(expr), *syms)
+    except (sp.PolynomialError, sp.CoercionFailed):
+        return None
+    if not c.is_Rational:
+        return None
+    return Fraction(int(c.p), int(c.q)), tuple((sp.expand(f.as_expr()), int(m)) for f, m in facs)
+
+
+def _apply(expr: sp.Expr, mapping: Mapping[sp.Expr, sp.Expr]) -> sp.Expr:
+    out = expr
+    for _ in range(len(mapping) + 1):
+        nxt = out.xreplace(dict(mapping))
+        if nxt == out:
+            break
+        out = nxt
+    return sp.expand(out)
+
+
+def _strict_sign(expr: sp.Expr, env: Mapping[str, FI]) -> int:
+    """+1 / -1 when *expr* is > 0 / < 0 on the whole cell (exact interval bound), else 0."""
+    try:
+        b = _bound2(expr, env)
+    except ExactUnsupported:
+        return 0
+    return 1 if b.lo > 0 else -1 if b.hi < 0 else 0
+
+
+def split_certifies(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> bool:
+    """True when *expr* >= 0 on *cell* is proved by splitting the cell along its undecided case nodes.
+
+    Why it is sound: for each choice of branches of the (at most ``MAX_SPLIT_NODES``) undecided Max/Min/Abs
+    nodes, the closed region of the cell where every chosen branch is the active one (decision expression
+    >= 0 or <= 0) is where *expr* equals that choice's polynomial piece; these regions cover the cell. Each
+    piece is shown >= 0 on its region either by its exact lower bound over the whole cell, or by signs: the
+    piece and the decision expressions are factored into irreducible polynomials over Q (sympy
+    ``factor_list``); a factor's sign on the region is known when its exact interval bound on the cell is
+    strictly positive or negative, or when it is the only factor of odd multiplicity with an unknown sign in
+    a decision expression whose other factors have strict signs -- the region's condition ``s d >= 0`` then
+    fixes its weak sign (both signs: the factor is 0 there). A piece whose factors all have known weak signs
+    (even multiplicities are >= 0) with a non-negative product is >= 0 on the region. Exact rational
+    arithmetic throughout (this is also what the certificate checker runs).
+    """
+    from .bounds import branch, case_nodes, decision_expr
+
+    names = tuple(names)
+    nodes = case_nodes(expr)
+    if not nodes or len(nodes) > MAX_SPLIT_NODES:
+        return False
+    env = env_of(names, cell)
+    for choice in itertools.product((0, 1), repeat=len(nodes)):
+        mapping = {n: branch(n, d) for n, d in zip(nodes, choice, strict=True)}
+        piece = _apply(expr, mapping)
+        try:
+            if lower_bound(piece, names, cell).lo >= 0:
+                continue
+        except ExactUnsupported:
+            return False
+        if not _signs_certify(piece, [(_apply(decision_expr(n), mapping), 1 if d == 0 else -1)
+                                      for n, d in zip(nodes, choice, strict=True)], env):
+            return False
+    return True
+
+
+def _signs_certify(piece: sp.Expr, conditions: Sequence[tuple[sp.Expr, int]], env: Mapping[str, FI]) -> bool:
+    """The sign argument of ``split_certifies`` for one region: conditions are (d, s) with s d >= 0."""
+    fp = _factors(piece)
+    if fp is None:
+        return False
+    weak: dict[sp.Expr, set[int]] = {}
+    for d, s in conditions:
+        fd = _factors(d)
+        if fd is None or fd[0] == 0:
+            continue
+        sign = s * (1 if fd[0] > 0 else -1)
+        unknown = []
+        for f, m in fd[1]:
+            st = _strict_sign(f, env)
+            if st == 0:
+                if m % 2 == 0:
+                    unknown = [None, None]  # an even factor that may vanish: no information
+                    break
+                unknown.append(f)
+            elif m % 2 == 1:
+                sign *= st
+        if len(unknown) == 1 and unknown[0] is not None:
+            f = unknown[0]
+            weak[f] = weak.get(f, {1, -1, 0}) & {sign, 0}
+    total = 1 if fp[0] > 0 else -1 if fp[0] < 0 else 0
+    if total == 0:
+        return True
+    for f, m in fp[1]:
+        if m % 2 == 0:
+            continue
+        st = _strict_sign(f, env)
+        if st != 0:
+            total *= st
+            continue
+        allowed = weak.get(f)
+        if allowed is None or allowed == {1, -1, 0}:
+            return False
+        if allowed == {0}:
+            return True  # the factor vanishes on the region, so does the piece
+        total *= next(iter(allowed - {0}))
+    return total > 0

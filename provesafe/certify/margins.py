@@ -76,11 +76,16 @@ class Problem:
         return f"{self.claim}/{self.rule_key}{leader}"
 
     def fingerprint(self) -> str:
-        """Identical problems (same margins, constraints and box) share one computation."""
+        """Identical problems (same margins, constraints and box) share one computation (memoised)."""
+        cached = self.__dict__.get("_fingerprint")
+        if cached is not None:
+            return str(cached)
         text = repr((self.names, [(str(a), str(b)) for a, b in self.box],
                      sorted((k, sp.srepr(m)) for k, m in self.margins.items()),
                      [sp.srepr(c) for c in self.constraints]))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        fp = hashlib.sha256(text.encode()).hexdigest()[:16]
+        object.__setattr__(self, "_fingerprint", fp)
+        return fp
 
 
 def vehicle_class(rule_key: str) -> str:
@@ -165,6 +170,7 @@ def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: s
         to_cell = {}
     else:
         raise ValueError(f"unknown claim {claim_id!r}")
+    base = claim  # the claim with concrete parameters, in its own variables (the exact replay's reference)
     if to_cell:
         claim = C.Claim(claim.id, claim.statement, claim.variables,
                         tuple(C.Bound(b.expr.xreplace(to_cell), b.label, b.strict) for b in claim.constraints),
@@ -181,12 +187,8 @@ def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: s
             if name not in names:
                 continue
             chosen[names.index(name)] = (Fraction(lo), Fraction(hi))
-    replay = C.braking_feasible(protocol, rule_key, interp, params.horizon) if claim_id == "braking-feasible" else (
-        C.step_invariance(protocol, rule_key, interp, leader_brake=leader or "a_i")
-        if claim_id == "recursive-feasibility" else
-        C.prediction_soundness(protocol, rule_key, interp, params.horizon, leader_brake=leader or "a_i"))
     return Problem(claim_id, rule_key, leader, interp, names, tuple(chosen), margins, tuple(rest), state,
-                   replay.substituted(subs), claim.statement, tuple(claim.notes))
+                   base, claim.statement, tuple(claim.notes))
 
 
 def claim_dependencies(protocol: Protocol, params: Params, claim_id: str, rule_key: str) -> tuple[str, ...]:

@@ -21,7 +21,7 @@ from ..interpretations import Interpretation
 from ..params import Params, fstr
 from ..protocol import Protocol
 from ..verdict import EngineResult, ObligationResult, Verdict
-from .cells import CERTIFIED, REFUTED, UNKNOWN, VACUOUS, Cell, decide
+from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, Cell, decide
 from .margins import NotReducible, Problem, enumerate_problems
 
 DEFAULT_CELLS = 32
@@ -118,8 +118,15 @@ def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEP
     notes = sorted(set(d.unsupported))[:3]
     if d.timed_out:
         notes.append(f"the time budget ({budget_s:g} s) was exhausted: undecided cells are unknown (not deterministic)")
+    elif d.exact_budget_hit:
+        notes.append("the exact-stage budget (cells per problem) was exhausted: the cells left are unknown "
+                     "(deterministic)")
     elif d.truncated:
         notes.append("the cell budget was exhausted before the depth limit")
+    stalled = sum(1 for c in d.cells if c.method.startswith("no progress"))
+    if stalled:
+        notes.append(f"{stalled} cells not split further: no progress in {STALL_LIMIT} splits (a clip changes branch "
+                     "on a curve where the margin is ~0); they are unknown")
     return Outcome(problem, d.cells, counts, fractions, cexs, worst, time.perf_counter() - t0, notes,
                    edges=d.edges)
 

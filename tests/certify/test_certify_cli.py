@@ -27,3 +27,15 @@ def test_certify_writes_and_checks(tmp_path, capsys):
                       "--interpretation", "lead.index=hold", "--cells", "4", "--depth", "2", "--out", str(out),
                       "--resume"])
     assert "refuted" in capsys.readouterr().out
+
+
+def test_certify_figures(tmp_path, capsys):
+    """--figures writes the verdict/margin heatmap of braking-feasible and the grid summary plot."""
+    out = tmp_path / "out"
+    code = main(["certify", "--claim", "braking-feasible", "--rule", "single.iv.follower-iv", "--interpretation",
+                 "d0.sign=raw", "--cells", "2", "--depth", "1", "--no-crosscheck", "--out", str(out), "--figures",
+                 "--format", "json"])
+    capsys.readouterr()
+    assert 1 == code  # the paper's D0 is refuted near a stopped follower
+    assert (out / "figures" / "paper-braking-feasible.png").stat().st_size > 0
+    assert (out / "figures" / "grid-summary.png").stat().st_size > 0
