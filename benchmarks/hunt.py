@@ -1,9 +1,12 @@
 """Benchmark: the hunter versus uniform random search, and raw simulation throughput.
 
 For each deliberately broken variant (provesafe/data/variants/hunt-broken-*.toml) and its property,
-the number of simulations and the seconds to the first (float) violation, for the Hypothesis hunter
-and for uniform random search over the same scenario space (``random_search``) with the same
-simulator; medians over seeds (a search that found nothing within its cap counts as the cap and is
+the number of simulations and the seconds to the first (float) violation, for the hunter (its
+protocol-derived corner examples first, then Hypothesis with boundary-biased draws and targeting)
+and for uniform random search over the same scenario space (``random_search``: every dimension of
+``ScenarioSpace`` drawn uniformly -- speeds on [0, v_max], gap - distance on [0, 20 m], accelerations
+on the admissible range, slot counts on [1, max_steps] -- never the hunter's corner or boundary
+values) with the same simulator; medians over seeds (a search that found nothing within its cap counts as the cap and is
 reported as censored: the ratio is then only a bound). The two ``hunt-broken-rare-*`` variants break
 the protocol only in a narrow band of the leader's speed, so random search needs many draws there; a
 larger cap is allowed to random search for them (it runs on the batch path) and reported.
@@ -11,9 +14,11 @@ Both searches screen batchable scenarios on the vectorised float path (``provesa
 the others (``optimal`` IV choice) on the reference engine; the hunter confirms by exact replay.
 Then throughput: single-lane two-vehicle scenarios of 1000 slots per second, per IV choice, on the
 reference engine (one at a time) and on the batch path (B scenarios stepped together).
+Then the multi-lane kinds (``ml-*``) hunted on the paper's protocol itself, with every reported
+violation confirmed by the exact-prefix replay (``provesafe.sim.multilane``, exact=True).
 Prints a table and writes benchmarks/results/hunt.json.
 
-    PYTHONPATH=. python benchmarks/hunt.py [--seeds 3] [--cap 150] [--rare-cap 2000]
+    PYTHONPATH=. python benchmarks/hunt.py [--seeds 3] [--cap 150] [--random-cap 300] [--rare-cap 300]
 """
 
 from __future__ import annotations
@@ -51,6 +56,12 @@ RARE = [
     ("hunt-broken-rare-late-brake", "collision"),
 ]
 MAX_STEPS = 250
+SPACE_NOTE = ("ScenarioSpace (provesafe/hunt/strategies.py): kinds pair, hv-follower, iv-hv, platoon-hv, chain; "
+              "speeds uniform on the 1/100 m/s grid of [0, v_max]; every gap = the rule distance of Theorems 1-2 "
+              "+ slack, slack uniform on the 1/1000 m grid of [0, 20 m]; front-vehicle and HV segments: 1-4 (HV 1-3) "
+              "segments, accelerations on the 1/4 m/s^2 grid of the admissible range (front IV followed by an HV: "
+              "from a^h_min), slots uniform on [1, max_steps]; IV choice uniform over brake, max-feasible, "
+              "min-feasible, optimal; steps = segments + tail, tail uniform on [0, max_steps], capped at max_steps")
 
 
 def _median(xs: list[float | None], cap: int) -> float:
@@ -63,13 +74,13 @@ def _censored(xs: list[float | None]) -> bool:
     return len(known) <= len(xs) // 2
 
 
-def compare(seeds: int, cap: int, rare_cap: int, rare_hunter_cap: int) -> list[dict]:
+def compare(seeds: int, cap: int, random_cap: int, rare_cap: int, rare_hunter_cap: int) -> list[dict]:
     params = load_params("paper")
     rows = []
     for name, prop in VARIANTS + RARE:
         proto = get_protocol(name)
         rare = (name, prop) in RARE
-        h_cap, r_cap = (rare_hunter_cap, rare_cap) if rare else (cap, cap)
+        h_cap, r_cap = (rare_hunter_cap, rare_cap) if rare else (cap, random_cap)
         h_sims, h_secs, r_sims, r_secs, h_status, r_conf = [], [], [], [], [], []
         for seed in range(seeds):
             res = hunt(proto, params, properties=[prop], max_examples=h_cap, seed=seed, out_dir=None,
@@ -157,17 +168,41 @@ def throughput(n: int) -> dict:
     return out
 
 
+def multilane(max_examples: int) -> list[dict]:
+    """The multi-lane kinds hunted on the paper's protocol (lmk): per kind and property, what was found
+    and whether the exact-prefix replay confirmed it (no files written)."""
+    params, proto = load_params("paper"), get_protocol("lmk")
+    rows = []
+    for kind in ("ml-hv-light", "ml-iv-change", "ml-fig5"):
+        t0 = time.perf_counter()
+        res = hunt(proto, params, max_examples=max_examples, seed=0, out_dir=None, scenario_kinds=[kind],
+                   max_steps=300, shrink_limit=30, write=False)
+        for prop, ph in res.properties.items():
+            cx = ph.counterexample
+            rows.append({"kind": kind, "property": prop, "status": ph.status, "simulations": ph.simulations,
+                         "first_hit": ph.first_hit, "message": ph.message,
+                         "scenario": None if cx is None else cx.to_dict()["scenario"]})
+            print(f"multi-lane {kind:13s} {prop:15s} {ph.status:10s} sims {ph.simulations:4d} first hit "
+                  f"{ph.first_hit}: {ph.message[:110]}", flush=True)
+        print(f"multi-lane {kind}: {time.perf_counter() - t0:.1f} s", flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--cap", type=int, default=150, help="simulations allowed per search")
-    ap.add_argument("--rare-cap", type=int, default=2000, help="random search's cap on the rare variants")
+    ap.add_argument("--random-cap", type=int, default=300, help="random search's cap")
+    ap.add_argument("--rare-cap", type=int, default=300, help="random search's cap on the rare variants")
+    ap.add_argument("--multilane-examples", type=int, default=10, help="examples per property and ml kind")
     ap.add_argument("--rare-hunter-cap", type=int, default=300, help="the hunter's cap on the rare variants")
     ap.add_argument("--throughput-n", type=int, default=3)
     ap.add_argument("--batch-sizes", default="1,100,300,1000")
     ap.add_argument("--skip-compare", action="store_true")
     args = ap.parse_args()
-    rows = [] if args.skip_compare else compare(args.seeds, args.cap, args.rare_cap, args.rare_hunter_cap)
+    rows = [] if args.skip_compare else compare(args.seeds, args.cap, args.random_cap, args.rare_cap,
+                                                args.rare_hunter_cap)
+    ml = multilane(args.multilane_examples) if args.multilane_examples > 0 else []
     tp = throughput(args.throughput_n)
     btp = batch_throughput([int(b) for b in args.batch_sizes.split(",")])
     data = {"benchmark": "hunt",
@@ -176,7 +211,8 @@ def main() -> None:
                         "platform": platform.platform(), "processor": platform.processor() or platform.machine()},
             "date": "2026-12-13", "seeds": args.seeds, "cap": args.cap, "rare_cap": args.rare_cap,
             "rare_hunter_cap": args.rare_hunter_cap, "max_steps": MAX_STEPS,
-            "comparison": rows, "throughput": tp, "batch_throughput": btp,
+            "random_cap": args.random_cap, "scenario_space": SPACE_NOTE,
+            "comparison": rows, "multilane": ml, "throughput": tp, "batch_throughput": btp,
             "targets": {"sims_ratio": ">= 10", "scenarios_per_s": ">= 300 (two vehicles, 1000 slots)"}}
     write_json_atomic(Path(__file__).resolve().parent / "results" / "hunt.json", data)
 

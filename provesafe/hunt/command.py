@@ -29,7 +29,8 @@ def register(sub: Any) -> None:
     p.add_argument("--property", action="append", metavar="NAME", choices=PROPERTIES,
                    help=f"property to hunt (repeatable; default: all single-lane ones). One of {', '.join(PROPERTIES)}")
     p.add_argument("--kind", action="append", metavar="KIND", choices=KINDS,
-                   help=f"scenario kind (repeatable; default: all). One of {', '.join(KINDS)}")
+                   help=f"scenario kind (repeatable; default: the single-lane ones; multi-lane: ml-*). "
+                        f"One of {', '.join(KINDS)}")
     p.add_argument("--max-examples", metavar="N", default="200",
                    help="generated scenarios per property: the deterministic budget (default: 200)")
     p.add_argument("--budget", metavar="SECONDS", default=None,

@@ -198,8 +198,13 @@ def check_exact(protocol: Protocol, params: Params, interp: Interpretation, scen
     hit = first_violation(trace, prop)
     others = [violation_dict(v) for v in sorted(trace.violations, key=lambda v: (v.step, v.vehicle))[:50]]
     if hit is None:
-        return ReplayResult(prop, False, False, None, None, None, None, protocol_matches,
-                            f"the exact replay shows no '{prop}' violation", others, trace, source)
+        msg = f"the exact replay shows no '{prop}' violation"
+        until = trace.meta.get("exact_until") if isinstance(trace.meta, dict) else None
+        if until is not None and until < scenario.steps:
+            msg += (f" in steps 0..{until}: it is exact up to the first slot a vehicle changing lanes moves (the "
+                    "unicycle step of eq. (1) is not rational); a float violation after that is not confirmed")
+        return ReplayResult(prop, False, False, None, None, None, None, protocol_matches, msg, others, trace,
+                            source)
     margin = exact_margin(hit.margin)
     if margin is None:
         msg = (f"the exact replay shows a '{prop}' violation at step {hit.step}, but its margin is not an exact "

@@ -1,7 +1,8 @@
 """The hunter: Hypothesis-driven adversarial search for violations of the monitored properties.
 
 ``hunt`` runs, per property, the phases of ``phases.PHASES``: the stored counterexamples of the
-protocol are replayed first (exactly); then Hypothesis generates scenarios from ``ScenarioSpace``,
+protocol are replayed first (exactly); then the protocol-derived corner examples are screened; then
+Hypothesis generates scenarios from ``ScenarioSpace``,
 ``hypothesis.target()`` climbs towards the smallest margin of the property, a failing scenario is
 shrunk, the shrunk scenario is replayed in exact rational arithmetic, and only a confirmed
 violation is written as a counterexample file.
@@ -18,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,14 +27,15 @@ from ..errors import ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
-from ..sim.api import PROPERTIES, Trace
+from ..sim.api import PROPERTIES, Segment, Trace
 from .counterexample import Counterexample, Found, ReplayResult, check_exact, first_violation, write_counterexample
 from .phases import ReplayPhase, replay_stored
 from .score import batch_guides, batch_scores, guides, property_scores
-from .strategies import KINDS, Case, HypothesisChooser, ScenarioSpace
+from .strategies import DEFAULT_KINDS, MULTI_LANE_KINDS, Case, HypothesisChooser, ScenarioSpace
 
 DEFAULT_PROPERTIES = ("collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule")
-"""The properties the single-lane scenario kinds can break (``lane-change`` needs multi-lane kinds)."""
+"""The properties the single-lane scenario kinds can break (``lane-change`` needs multi-lane kinds: a
+hunt over multi-lane kinds adds it)."""
 DEFAULT_MAX_EXAMPLES = 200
 DEFAULT_SHRINK_LIMIT = 300
 EXACT_CANDIDATES = 6
@@ -59,9 +61,35 @@ class Evaluation:
     guides: dict[str, float]
     violated: frozenset[str]
     trace: Trace | None = None
+    first_step: dict[str, int] = field(default_factory=dict)
 
     def violates(self, prop: str) -> bool:
         return prop in self.violated
+
+
+def _clip_segments(segs: tuple[Segment, ...], steps: int) -> tuple[Segment, ...]:
+    out: list[Segment] = []
+    used = 0
+    for seg in segs:
+        if used >= steps:
+            break
+        out.append(Segment(seg.accel, min(seg.slots, steps - used)))
+        used += seg.slots
+    return tuple(out)
+
+
+def truncated(case: Case, ev: Evaluation, prop: str) -> Case:
+    """The case cut just after the first (float) violation of *prop*: the run up to that step is the
+    same (the simulator is deterministic and causal), so the exact replay is shorter and the file
+    smaller; segments are clipped to the new length."""
+    step = ev.first_step.get(prop)
+    sc = case.scenario
+    if step is None or step + 1 >= sc.steps:
+        return case
+    steps = step + 1
+    new = replace(sc, steps=steps, leader={k: _clip_segments(v, steps) for k, v in sc.leader.items()},
+                  hv_actions={k: _clip_segments(v, steps) for k, v in sc.hv_actions.items()})
+    return replace(case, scenario=new)
 
 
 def batchable(case: Case) -> bool:
@@ -74,8 +102,12 @@ def batchable(case: Case) -> bool:
 def evaluate_reference(case: Case, protocol: Protocol, interp: Interpretation) -> Evaluation:
     """Screen a case on the reference simulator (float mode)."""
     trace = simulate(case, protocol, interp)
+    first: dict[str, int] = {}
+    for w in trace.violations:
+        first[w.property] = min(first.get(w.property, int(w.step)), int(w.step))
     return Evaluation(case, "reference", property_scores(trace, case.params, interp),
-                      guides(trace, case.params, interp), frozenset(v.property for v in trace.violations), trace)
+                      guides(trace, case.params, interp), frozenset(v.property for v in trace.violations), trace,
+                      first)
 
 
 def evaluate_many(cases: Sequence[Case], protocol: Protocol, interp: Interpretation, *,
@@ -97,7 +129,7 @@ def evaluate_many(cases: Sequence[Case], protocol: Protocol, interp: Interpretat
         res = run_batch([cases[k].scenario for k in idx], protocol, p, interp)
         for k, o in zip(idx, res.outcomes, strict=True):
             out[k] = Evaluation(cases[k], "batch", batch_scores(o, p, interp), batch_guides(o, p, interp),
-                                frozenset(o.first), None)
+                                frozenset(o.first), None, {q: w.step for q, w in o.first.items()})
     return out
 
 
@@ -307,24 +339,61 @@ def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpre
         if out.first_hit is None:
             out.first_hit = out.simulations
             out.first_hit_seconds = time.perf_counter() - out.started
-        state.failures.append(case)
+        state.failures.append(truncated(case, ev, prop))
         state.failing_keys.add(repr(case.scenario))
         del state.failures[:-EXACT_CANDIDATES]
         raise _Violated(prop)
 
 
+def run_corners(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, out: PropertyHunt,
+                limit: int, *, batch: bool = True) -> Case | None:
+    """Screen the first *limit* corner cases in order (batchable ones together), counting simulations
+    into *out* up to and including the first violation of *prop*; returns that case (None: no hit)."""
+    cases = space.corner_cases()[:limit]
+    screened = evaluate_many(cases, protocol, interp, batch=batch)
+    for case, ev in zip(cases, screened, strict=True):
+        out.examples += 1
+        if ev is None:
+            try:
+                ev = evaluate_reference(case, protocol, interp)
+            except (ProvesafeError, ValueError, ArithmeticError, RuntimeError) as exc:
+                out.errors += 1
+                out.first_error = out.first_error or f"{exc.__class__.__name__}: {exc}"
+                continue
+        out.simulations += 1
+        out.batch_simulations += ev.path == "batch"
+        out.slots += case.scenario.steps
+        score = ev.scores.get(prop, math.inf)
+        if score < out.best_margin:
+            out.best_margin, out.best_kind = score, case.kind
+        if ev.violates(prop):
+            out.first_hit = out.simulations
+            out.first_hit_seconds = time.perf_counter() - out.started
+            return truncated(case, ev, prop)
+    return None
+
+
 def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, *,
                     max_examples: int, seed: int, deadline: float | None = None,
                     shrink_limit: int = DEFAULT_SHRINK_LIMIT, shrink: bool = True,
-                    batch: bool = True) -> tuple[PropertyHunt, list[Case]]:
-    """One Hypothesis run (generate, target, shrink) for *prop*; returns the outcome and the last
-    failing cases (most shrunk last). batch: screen batchable cases on ``provesafe.sim.batch``."""
+                    batch: bool = True, corners: bool = True) -> tuple[PropertyHunt, list[Case]]:
+    """The corner examples (``ScenarioSpace.corners``, at most half of *max_examples*), then one
+    Hypothesis run (generate, target, shrink) for *prop* with the rest of the budget; returns the
+    outcome and the last failing cases (most shrunk last; a corner hit is returned as it is: corners
+    are readable already). batch: screen batchable cases on ``provesafe.sim.batch``."""
     from hypothesis import HealthCheck, Phase, Verbosity, given, settings
     from hypothesis import seed as hseed
     from hypothesis import strategies as st
     from hypothesis.errors import HypothesisException
 
     out = PropertyHunt(prop)
+    n_corners = min(len(space.corner_cases()), max_examples // 2) if corners else 0
+    if n_corners:
+        hit = run_corners(space, prop, protocol, interp, out, n_corners, batch=batch)
+        out.phases = ["corners"]
+        if hit is not None:
+            return out, [hit]
+        max_examples = max(1, max_examples - n_corners)
     state = _State(out, deadline, shrink_limit, batch=batch)
     phases = [Phase.generate, Phase.target] + ([Phase.shrink] if shrink else [])
 
@@ -334,7 +403,7 @@ def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp:
     run = settings(database=None, max_examples=max_examples, phases=phases, deadline=None, derandomize=False,
                    report_multiple_bugs=False, print_blob=False, verbosity=Verbosity.quiet,
                    suppress_health_check=list(HealthCheck))(hseed(seed)(given(st.data())(test)))
-    out.phases = ["generate", "target"]
+    out.phases += ["generate", "target"]
     try:
         run()
     except _Violated:
@@ -378,8 +447,10 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
     plist = [params] if isinstance(params, Params) else list(params)
     if not plist:
         raise UnknownName("no parameter set given", field="params")
+    kinds = tuple(scenario_kinds) if scenario_kinds else DEFAULT_KINDS
+    if not properties and any(k in MULTI_LANE_KINDS for k in kinds):
+        properties = (*DEFAULT_PROPERTIES, "lane-change")
     props = _check_properties(properties)
-    kinds = tuple(scenario_kinds) if scenario_kinds else KINDS
     space = ScenarioSpace(protocol, tuple(plist), interp, kinds)
     if max_steps:
         space.max_steps = max_steps
@@ -410,12 +481,36 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
                 phases_run.append(phase)
         if failures:
             _confirm(ph, failures, protocol, interp, seed, out_dir if write else None, plot, phases_run)
+        if ph.status == "float-only" and "generate" not in ph.phases and ph.examples < max_examples:
+            # a corner hit the exact replay did not confirm (e.g. a float rounding at the boundary): search on
+            # with Hypothesis for the rest of the budget, then confirm again
+            more, failures = search_property(space, prop, protocol, interp, max_examples=max_examples - ph.examples,
+                                             seed=seed, deadline=prop_deadline, shrink_limit=shrink_limit,
+                                             batch=batch, corners=False)
+            _merge(ph, more)
+            for phase in more.phases:
+                if phase not in phases_run:
+                    phases_run.append(phase)
+            if failures:
+                _confirm(ph, failures, protocol, interp, seed, out_dir if write else None, plot, phases_run)
         ph.seconds = time.perf_counter() - t1
         results[prop] = ph
     return HuntResult(protocol.id, protocol.hash(), [p.name for p in plist], interp.name, seed, max_examples, budget_s,
                       budget_s is None, kinds, results, stored, written + [p.file for p in results.values()
                                                                            if p.status == "new" and p.file],
                       time.perf_counter() - t0, phases_run)
+
+
+def _merge(ph: PropertyHunt, more: PropertyHunt) -> None:
+    """Add a further search's counts to *ph* (the first hit stays the first one seen)."""
+    for name in ("examples", "simulations", "batch_simulations", "slots", "errors"):
+        setattr(ph, name, getattr(ph, name) + getattr(more, name))
+    ph.first_error = ph.first_error or more.first_error
+    if more.best_margin < ph.best_margin:
+        ph.best_margin, ph.best_kind = more.best_margin, more.best_kind
+    ph.phases += [p for p in more.phases if p not in ph.phases]
+    ph.stopped = more.stopped or ph.stopped
+    ph.status = "none"
 
 
 def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int,

@@ -15,10 +15,13 @@ from ..params import Params
 from ..protocol import Protocol
 from .counterexample import Counterexample, ReplayResult, iter_files, load_counterexample, replay
 
-PHASES = ("replay", "generate", "target", "shrink", "exact-check", "write")
-"""replay: stored counterexamples of this protocol re-run exactly; generate: Hypothesis draws
+PHASES = ("replay", "corners", "generate", "target", "shrink", "exact-check", "write")
+"""replay: stored counterexamples of this protocol re-run exactly; corners: the protocol-derived
+corner examples (``ScenarioSpace.corners``: hypothesis boundary, hardest admissible braking,
+largest feasible MPC move), screened in order, at most half the example budget; generate: Hypothesis draws
 scenarios; target: ``hypothesis.target()`` climbs towards the smallest margin; shrink: a failing
-scenario is shrunk; exact-check: the shrunk scenario is replayed in Fraction arithmetic; write:
+scenario is shrunk and cut after its first violation; exact-check: it is replayed in Fraction
+arithmetic (multi-lane: the exact prefix, up to the first unicycle step); write:
 the confirmed counterexample is written (unless already stored)."""
 
 

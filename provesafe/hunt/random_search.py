@@ -1,7 +1,9 @@
 """The baseline: uniform random search over the hunter's scenario space, with the same simulator.
 
-Every choice of ``ScenarioSpace.draw`` is made uniformly at random (``RandomChooser``), so the
-baseline explores exactly the space the hunter explores, without targeting or shrinking. Used by
+Every dimension of ``ScenarioSpace.draw`` is drawn uniformly at random (``RandomChooser``: numbers
+uniformly on their grid, never the hunter's special values; constructions such as "brake to rest"
+replaced by the generic one), so the baseline samples exactly the space the hunter explores, without
+corner examples, boundary preferences, targeting or shrinking. Used by
 ``benchmarks/hunt.py`` to measure how many simulations each needs to reach a first violation.
 
 Draws are screened in chunks of ``batch_size``: the batchable ones together on the vectorised float

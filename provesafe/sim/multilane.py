@@ -6,7 +6,9 @@ wait and processing). A request (``VehicleSpec.target_lane``, ``request_at``; th
 adjacent lane) puts the vehicle in state wait at slot ``request_at``; s(t-h) is the state during the
 previous slot (every vehicle is free before slot 0), so wait -> processing happens at t >= request_at + 1.
 
-Per slot t, in this order (floats only; the unicycle's trigonometric values are not rational):
+Per slot t, in this order (floats; ``exact=True`` runs the same loop in Fractions up to the first slot in
+which a vehicle in processing would move: the unicycle's trigonometric values are not rational, see
+``run_multilane``):
 
 1. **Transitions.** free -> wait on request. An IV in wait moves to processing iff the lane-change
    protocol (i)-(iv) holds (``lanechange.lane_change_conditions``; T of (iv) from ``lemma2_time`` per
@@ -54,13 +56,13 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
 from ..certify.mpc import HorizonModel, Objective, build_model
 from ..compile import numpy_function
-from ..errors import ProvesafeError
 from ..interpretations import Interpretation
 from ..kinematics import UnicycleState, step_unicycle
 from ..params import Params
@@ -88,6 +90,8 @@ THETA_MAX = math.pi / 8
 """theta_max = -theta_min [rad] of MPC (15)'s heading constraint (our choice; the paper gives none)."""
 CAR_WIDTH = 1.8
 """Vehicle width [m] for footprints and lane occupancy."""
+CAR_WIDTH_EXACT = Fraction(9, 5)
+"""CAR_WIDTH as an exact rational (the exact-prefix replay)."""
 Y_SCALE = 1.5
 TAU = 0.15
 OMEGA_MAX = 0.6
@@ -174,34 +178,42 @@ def _validate_multilane(scenario: Scenario) -> None:
 def run_multilane(scenario: Scenario, protocol: Protocol, params: Params, interpretation: Interpretation | None,
                   *, exact: bool = False, iv_move: IVMove | None = None, hv_policy: HVPolicy | None = None,
                   solver: FastMPC | None = None, reference: bool = False) -> Trace:
-    """Run a multi-lane scenario (module docstring). ``exact=True`` is refused: the unicycle step is not
-    rational, so a multi-lane run is evidence in floats only."""
-    if exact:
-        raise ProvesafeError("multi-lane scenarios run in floats only (the unicycle step of eq. (1) has "
-                             "trigonometric, non-rational values)", field="exact", value=True,
-                             hint="Run without --exact; exact replay covers single-lane scenarios.")
+    """Run a multi-lane scenario (module docstring).
+
+    exact: the EXACT PREFIX replay. Everything runs in ``fractions.Fraction`` (positions, speeds, IV and HV
+    decisions, FSM transitions with the lane-change conditions, monitors, the lane-change audit) up to the
+    first slot in which a vehicle in state processing would move: its unicycle step (eq. (1)) has
+    trigonometric, non-rational values, so the run stops there. The trace then ends at that step (its
+    state, transitions and monitors included; the processing vehicle's lane-change start is checked
+    exactly) and ``meta['exact_until']`` is the last step covered (``scenario.steps`` when no vehicle
+    changes lanes). A violation after ``exact_until`` is not confirmed by this replay."""
     _validate_multilane(scenario)
     return _Run(scenario, protocol, params, interpretation or Interpretation(), iv_move, hv_policy,
-                solver or shared_solver(), reference).go()
+                solver or shared_solver(), reference, exact).go()
 
 
 class _Run:
     def __init__(self, scenario: Scenario, protocol: Protocol, params: Params, interp: Interpretation,
-                 iv_move: IVMove | None, hv_policy: HVPolicy | None, solver: FastMPC, reference: bool) -> None:
+                 iv_move: IVMove | None, hv_policy: HVPolicy | None, solver: FastMPC, reference: bool,
+                 exact: bool = False) -> None:
         self.sc, self.protocol, self.params, self.interp = scenario, protocol, params, interp
+        self.exact = exact
+        self.num: Callable[[Any], Any] = Fraction if exact else float
+        self.stop_at: int | None = None  # exact mode: the step at which a processing vehicle would move
         self.iv_move, self.hv_policy, self.solver, self.reference = iv_move, hv_policy, solver, reference
         specs = scenario.vehicles
         self.n = n = len(specs)
         self.cls = [s.cls for s in specs]
-        self.h = float(params.h)
-        self.W = float(params.lane_width)
-        self.x = [float(s.x) for s in specs]
+        num = self.num
+        self.h: Any = num(params.h)
+        self.W: Any = num(params.lane_width)
+        self.x: list[Any] = [num(s.x) for s in specs]
         self.beta = [s.lane for s in specs]
         self.alpha = list(self.beta)
-        self.y = [self.W * b for b in self.beta]
-        self.theta = [0.0] * n
-        self.vu = [float(s.v) for s in specs]  # unicycle speed input of the previous slot
-        self.vx = list(self.vu)  # speed along x over the previous slot (seen by others)
+        self.y: list[Any] = [self.W * b for b in self.beta]
+        self.theta: list[Any] = [num(0)] * n
+        self.vu: list[Any] = [num(s.v) for s in specs]  # unicycle speed input of the previous slot
+        self.vx: list[Any] = list(self.vu)  # speed along x over the previous slot (seen by others)
         self.fsm_prev = ["free"] * n
         self.fsm = ["free"] * n
         self.done = [False] * n
@@ -209,7 +221,8 @@ class _Run:
         self.records: list[dict[str, Any]] = []
         self.blocked: dict[int, dict[str, int]] = {}
         self.tracker = Tracker()
-        self.counts = {"solves": 0, "unknown": 0, "inexact": 0, "infeasible": 0, "callback_clamped": 0}
+        self.counts = {"solves": 0, "unknown": 0, "inexact": 0, "infeasible": 0, "callback_clamped": 0,
+                       "solver-disagrees": 0}
         self.fallback = interp.get("infeasible")
         self.N = params.horizon
         self.lane_a = float(params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min)
@@ -218,7 +231,7 @@ class _Run:
         self.dist_j = _distance(self.model_j)
         ds_expr = protocol.condition_rhs("iv.ii", interp).xreplace(params.subs("iv"))
         self.ds_np = numpy_function(ds_expr, ["v"])
-        self.fixed = _FixedObstacle(self.ds_np, self.lane_a, self.h, self.N)
+        self.fixed = _FixedObstacle(self.ds_np, self.lane_a, float(self.h), self.N)
         self.models: dict[str, HorizonModel] = {}
         self.dists: dict[str, _Distance] = {}
         self.hv_rules: dict[str, HVRule] = {k: hv_rule(protocol, interp, params, k)
@@ -301,8 +314,9 @@ class _Run:
         for i in range(n):
             spec = self.sc.vehicles[i]
             vc = self.params.vehicle(spec.cls)
-            lo = max(0.0, self.vu[i] + float(vc.a_min) * h)
-            hi = min(float(vc.v_max), self.vu[i] + float(vc.a_max) * h)
+            num = self.num
+            lo = max(num(0), self.vu[i] + num(vc.a_min) * h)
+            hi = min(num(vc.v_max), self.vu[i] + num(vc.a_max) * h)
             same = [c for c in range(n) if c != i and self.beta[c] == self.beta[i] and self.x[c] > self.x[i]]
             if self.cls[i] == "hv":
                 self.decide_hv(step, i, same, lo, hi, u, drow, mrow)
@@ -314,7 +328,7 @@ class _Run:
             cand = same + [c for c in yld if c not in same]
             if not cand:
                 a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
-                u[i] = self.vu[i] if a is None else clamp(self.vu[i] + float(a) * h, lo, hi)
+                u[i] = self.vu[i] if a is None else clamp(self.vu[i] + self.num(a) * h, lo, hi)
                 status[i] = "front"
                 continue
             j = min(cand, key=lambda c: (self.x[c], c))
@@ -331,8 +345,8 @@ class _Run:
             drow[i], mrow[i] = d, gap - d
         if any(m is not None for m in models):
             nb = _Leaders(tuple(leader))
-            _decide_ivs(self.sc, models, objectives, keys, step, self.x, self.vx, u, nb, False, self.params,
-                        self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, float,
+            _decide_ivs(self.sc, models, objectives, keys, step, self.x, self.vx, u, nb, self.exact, self.params,
+                        self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, self.num,
                         self.reference)
         return u
 
@@ -347,19 +361,26 @@ class _Run:
             if j1 is not None and j1 not in followed:
                 followed.append(j1)
         self.keys_used[i].add(key)
+        if self.exact and self.fsm[i] == "processing":
+            self._inexact(step, u, i)
+            return
         if not followed:
             a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
             if a is None:
-                a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], None, None, lo, hi, None, False,
+                a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], None, None, lo, hi, None, self.exact,
                                 self.params, h)
-            u[i] = clamp(self.vu[i] + float(a) * h, lo, hi)
+            u[i] = clamp(self.vu[i] + self.num(a) * h, lo, hi)
             return
         rule = self.hv_rules[key]
-        ups, worst = [], None
+        ups: list[Any] = []
+        worst = None
         for j in followed:
             gap = self.x[j] - self.x[i]
-            r = rule.max_speed(np.array([self.vu[i]]), np.array([self.vx[j]]), np.array([gap]))[0]
-            ups.append(None if np.isnan(r) else float(r))
+            if self.exact:
+                ups.append(rule.max_speed_exact(self.vu[i], self.vx[j], gap))
+            else:
+                r = rule.max_speed(np.array([self.vu[i]]), np.array([self.vx[j]]), np.array([gap]))[0]
+                ups.append(None if np.isnan(r) else float(r))
             d = self.hv_dist[key](self.vu[i], self.vx[j])
             if worst is None or gap - d < worst[0]:
                 worst = (gap - d, d, j)
@@ -368,16 +389,26 @@ class _Run:
         jb = worst[2]
         rule_up = None if any(r is None for r in ups) else min(ups)  # type: ignore[type-var]
         a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], self.vx[jb], self.x[jb] - self.x[i], lo, hi,
-                        rule_up, False, self.params, h)
-        cmd = clamp(self.vu[i] + float(a) * h, lo, hi)
+                        rule_up, self.exact, self.params, h)
+        cmd = clamp(self.vu[i] + self.num(a) * h, lo, hi)
         if rule_up is None:
             u[i] = lo
             self.tracker.event("hv-rule", step, i, worst[0], f"no speed keeps the HV rule {key}; braking maximally")
         else:
             u[i] = max(lo, min(cmd, rule_up))
 
+    def _inexact(self, step: int, u: list[Any], i: int) -> None:
+        """Exact mode: vehicle *i* is in processing and would move by the unicycle step: the exact run ends
+        at this step (its state and monitors are still recorded)."""
+        self.stop_at = step if self.stop_at is None else min(self.stop_at, step)
+        u[i] = self.vu[i]
+
     def decide_processing(self, step: int, i: int, u: list[Any], status: list[str], drow: list[float],
                           mrow: list[float]) -> None:
+        if self.exact:
+            self._inexact(step, u, i)
+            status[i] = "exact-stop"
+            return
         ch = self.changes[i]
         v = self.vu[i]
         m = self.model_j
@@ -441,7 +472,8 @@ class _Run:
 
     # -- 6. monitors -----------------------------------------------------------------------------
     def occupied(self, i: int) -> set[int]:
-        lo, hi = self.y[i] - CAR_WIDTH / 2, self.y[i] + CAR_WIDTH / 2
+        half = CAR_WIDTH_EXACT / 2 if self.exact else CAR_WIDTH / 2
+        lo, hi = self.y[i] - half, self.y[i] + half
         return {ln for ln in (1, 0, -1) if lo < self.W * ln + self.W / 2 and hi > self.W * ln - self.W / 2}
 
     def monitors(self, step: int, mrow: list[float], prev_x: list[float] | None,
@@ -449,11 +481,13 @@ class _Run:
         n = self.n
         occ = [self.occupied(i) for i in range(n)]
         reading = self.interp.get("safe")
-        L = float(self.params.vehicle_length or 0)
-        thr = float(self.threshold)
-        d_min = float(self.params.d_min)
-        col = [math.inf] * n
-        gapm = [math.inf] * n
+        num = self.num
+        L = num(self.params.vehicle_length or 0)
+        thr = num(self.threshold)
+        d_min = num(self.params.d_min)
+        tol = 0 if self.exact else FLOAT_TOL
+        col: list[Any] = [math.inf] * n
+        gapm: list[Any] = [math.inf] * n
         for i in range(n):
             for j in range(n):
                 if i == j or self.x[j] < self.x[i] or (self.x[j] == self.x[i] and j > i):
@@ -463,7 +497,7 @@ class _Run:
                 if shared:
                     gapm[i] = min(gapm[i], dx - d_min)
                 if reading == "length":
-                    col[i] = min(col[i], _separation(self, i, j, L))
+                    col[i] = min(col[i], _separation_exact(self, i, j, L) if self.exact else _separation(self, i, j, L))
                 elif shared:
                     col[i] = min(col[i], dx - thr)
                 if shared and prev_x is not None and prev_occ is not None and occ[i] & occ[j] & prev_occ[i] & \
@@ -476,15 +510,15 @@ class _Run:
                                                                          "reading")
             if gapm[i] < math.inf:
                 self.tracker.observe("min-gap", step, i, gapm[i], gapm[i] < 0, "gap < d_min (shared lane)")
-            if not math.isnan(mrow[i]):
-                self.tracker.observe("invariant", step, i, mrow[i], mrow[i] < -FLOAT_TOL, "gap < rule distance")
+            if mrow[i] is not None and not (isinstance(mrow[i], float) and math.isnan(mrow[i])):
+                self.tracker.observe("invariant", step, i, mrow[i], mrow[i] < -tol, "gap < rule distance")
         return occ
 
     # -- 5. motion -------------------------------------------------------------------------------
     def move(self, step: int, u: list[Any]) -> None:
         h = self.h
         for i in range(self.n):
-            ui = float(u[i])
+            ui = u[i] if self.exact else float(u[i])
             if self.fsm[i] == "processing":
                 omega = steering_rate(self.y[i], self.theta[i], self.target_y(i), h)
                 s = step_unicycle(UnicycleState(self.x[i], self.y[i], self.theta[i]), ui, omega, h)
@@ -530,16 +564,20 @@ class _Run:
             ST.append(status)
             occ = self.monitors(step, mrow, prev_x, prev_occ)
             prev_x, prev_occ = list(self.x), occ
-            if u is None:
+            if u is None or self.stop_at is not None:
                 break
             # the fsm change of a completed lane change takes effect in the next slot
             self.move(step, u)
             self.fsm_prev = list(self.fsm)
-        trace = Trace(scenario=sc, times=np.array([float(self.params.h) * s for s in range(sc.steps + 1)]),
-                      x=np.array(X, float), v=np.array(V, float), y=np.array(Y, float), theta=np.array(TH, float),
-                      lane=np.array(LN, dtype=int), fsm=np.array(FSM, dtype=object), distance=np.array(D, float),
-                      margin=np.array(M, float), status=np.array(ST, dtype=object),
-                      violations=self.tracker.violations, exact=False)
+        rows = len(X)
+        dt: Any = object if self.exact else float
+        times = [self.params.h * s for s in range(rows)] if self.exact else [float(self.params.h) * s
+                                                                             for s in range(rows)]
+        trace = Trace(scenario=sc, times=np.array(times, dtype=dt),
+                      x=np.array(X, dt), v=np.array(V, dt), y=np.array(Y, dt), theta=np.array(TH, dt),
+                      lane=np.array(LN, dtype=int), fsm=np.array(FSM, dtype=object), distance=np.array(D, dt),
+                      margin=np.array(M, dt), status=np.array(ST, dtype=object),
+                      violations=self.tracker.violations, exact=self.exact)
         audit = audit_lane_changes(trace, self.protocol, self.params, self.interp)
         for chk in audit:
             if not chk.holds:
@@ -561,6 +599,8 @@ class _Run:
             "audit": [{"step": c.step, "vehicle": c.vehicle, "cls": c.cls, "holds": c.holds,
                        "margins": {k: None if m is None else float(m) for k, m in c.margins.items()}} for c in audit],
             "lemma2_reading": self.interp.get("lemma2.sign"), "velocity_in_trace": "speed along x (dx/h)",
+            "exact": self.exact, "exact_until": (self.stop_at if self.stop_at is not None else sc.steps)
+            if self.exact else None,
         }
         return trace
 
@@ -570,6 +610,14 @@ class _Leaders:
     """The followed vehicle of each IV this slot, in the shape ``engine._decide_ivs`` reads (``.leader``)."""
 
     leader: tuple[int | None, ...]
+
+
+def _separation_exact(run: _Run, i: int, j: int, L: Fraction) -> Fraction:
+    """``_separation`` for two footprints with heading 0 (exact mode: no vehicle has turned), exactly:
+    the larger of the gaps along x and along y of the two axis-aligned L x CAR_WIDTH rectangles [m]."""
+    dx = abs(run.x[i] - run.x[j])
+    dy = abs(run.y[i] - run.y[j])
+    return max(dx - L, dy - CAR_WIDTH_EXACT)  # type: ignore[no-any-return]
 
 
 def _corners(x: float, y: float, th: float, L: float) -> tuple[np.ndarray, np.ndarray]:

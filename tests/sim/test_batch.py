@@ -129,3 +129,28 @@ def test_largest_feasible_matches_grid_search() -> None:
     ok = ~np.isnan(ref)
     assert np.max(np.abs(ref[ok] - ours[ok])) <= 1e-12
     assert np.all(margin(np.where(ok, ours, lo))[ok] >= 0)
+
+
+def test_closed_form_root_gives_the_grid_search_answer() -> None:
+    """With the closed-form u*, the batch search returns the grid search's first move bit for bit."""
+    from provesafe.certify.mpc import build_model
+    from provesafe.sim.batch import _IVModel
+    from provesafe.sim.fastmpc import largest_first_move
+
+    for key in ("single.iv.follower-iv", "single.iv.follower-hv"):
+        ivm = _IVModel.build(build_model(LMK, key, None, PAPER, PAPER.horizon, cls="iv"))
+        rng = np.random.default_rng(5)
+        v, vL = rng.uniform(0, 42, 400), rng.uniform(0, 42, 400)
+        gap = np.asarray(ivm.distance(v, vL), dtype=float) + rng.uniform(-1, 2, 400)
+        lt, c0 = ivm.state(vL)
+        lo, hi = np.maximum(0.0, v + ivm.lo_step), np.minimum(ivm.v_max, v + ivm.hi_step)
+        root = ivm.root(gap, lt, c0)
+        assert np.isfinite(root).mean() > 0.9
+        ours = largest_feasible(lambda w: ivm.margin(w, gap, lt, c0), lo, hi, root=root,  # noqa: B023
+                                margin_rows=lambda w, r: ivm.margin(w, gap[r], lt[r], c0[r]))  # noqa: B023
+        ref = largest_first_move(ivm.model, v, vL, gap)
+        assert np.array_equal(np.isnan(ref), np.isnan(ours))
+        ok = ~np.isnan(ref)
+        assert np.array_equal(ref[ok], ours[ok])
+        inside = ok & (ref < hi) & np.isfinite(root)
+        assert np.max(np.abs(root[inside] - ref[inside])) <= 1e-9

@@ -6,15 +6,13 @@ import dataclasses
 from fractions import Fraction as F
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from provesafe.errors import ProvesafeError
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
 from provesafe.protocols import get_protocol
-from provesafe.sim import Scenario, VehicleSpec, run
+from provesafe.sim import Scenario, Segment, VehicleSpec, run
 from provesafe.sim.lanechange import (
     LaneView,
     audit_lane_changes,
@@ -88,11 +86,33 @@ def test_adversarial_hv_policy_is_called_and_kept_inside_its_rule():
     assert "collision" not in {v.property for v in trace.violations}
 
 
-def test_exact_multilane_is_refused():
-    """Multi-lane runs are float only (the unicycle step is not rational): a clear error, no traceback."""
-    sc = world(("iv", F(0), F(10), 0, 1, 0), steps=2)
-    with pytest.raises(ProvesafeError, match="floats only"):
-        run(sc, PROTOCOL, PARAMS, exact=True)
+def test_exact_prefix_stops_where_a_lane_change_moves():
+    """The exact replay runs in Fractions up to the slot a processing vehicle would move, then ends there."""
+    sc = world(("iv", F(0), F(10), 0, 1, 0), steps=20)
+    exact = run(sc, PROTOCOL, PARAMS, exact=True)
+    assert exact.exact
+    assert 1 == exact.meta["exact_until"]
+    assert 2 == len(exact.x)
+    assert ["wait", "processing"] == [str(s) for s in exact.fsm[:, 0]]
+    assert all(isinstance(x, F) for x in exact.x[:, 0])
+
+
+def test_exact_prefix_agrees_with_the_float_run():
+    """Up to exact_until, the exact run's positions and violations are the float run's (to 1e-9 m)."""
+    sc = world(("hv", F(20), F(10), 0, 1, 3), ("iv", F(21, 2), F(10), 1), ("iv", F(0), F(12), 1),
+               ("iv", F(40), F(10), 1), steps=60, iv_choice="max-feasible",
+               leader={1: (Segment(F(-8), 30),)})
+    flt = run(sc, PROTOCOL, PARAMS)
+    exact = run(sc, PROTOCOL, PARAMS, exact=True)
+    k = exact.meta["exact_until"]
+    assert 0 < k < sc.steps
+    diff = np.abs(np.asarray(flt.x[:k + 1], float) - np.asarray(exact.x, float)).max()
+    assert diff <= 1e-9
+    float_props = sorted({(v.property, v.step, v.vehicle) for v in flt.violations if v.step <= k})
+    exact_props = sorted({(v.property, v.step, v.vehicle) for v in exact.violations if v.step <= k})
+    assert float_props == exact_props
+    assert "mpc-infeasible" in {p for p, _, _ in exact_props}
+    assert all(isinstance(v.margin, F) for v in exact.violations)
 
 
 def test_lemma2_literal_time_is_negative():
