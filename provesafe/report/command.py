@@ -22,7 +22,7 @@ def _settings(args: argparse.Namespace) -> Settings:
         seed=args.seed,
         hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
         certify_cells=positive_int("--cells", args.cells, maximum=4096),
-        short_scenarios=not args.full_scenarios,
+        short_scenarios=args.scenarios == "short",
         stages=stages,
         workers=positive_int("--workers", args.workers, maximum=64),
     )
@@ -148,7 +148,9 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cells", default="24", metavar="N", help="certification cells per axis (default 24)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--stages", default=None, help=f"comma-separated subset of {','.join(STAGES)}")
-    p.add_argument("--full-scenarios", action="store_true", help="run the full Fig. 4 / Fig. 5 scenarios")
+    p.add_argument("--scenarios", choices=("full", "short"), default="full",
+                   help="Fig. 4 / Fig. 5 as in the paper (full, default: 11 IV shares x 12 vehicles x 10 s) or "
+                   "shortened (short: 3 shares x 4 vehicles x 4 s)")
     p.add_argument("--update-readme", metavar="FILE", default=None, help=argparse.SUPPRESS)
     p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
 

@@ -88,21 +88,30 @@ def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | N
 def hunt_stage(protocol: Protocol, params: Params, interp: Interpretation | None, settings: Settings,
                root: Path) -> StageOutcome:
     from ..hunt import hunt
+    from ..hunt.strategies import KINDS, MULTI_LANE_KINDS
 
-    out = root / "counterexamples"
-    res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed, out_dir=out)
-    return hunt_rows(res, root)
+    single = [k for k in KINDS if k not in MULTI_LANE_KINDS]
+    res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
+               out_dir=root / "counterexamples", scenario_kinds=single)
+    # Multi-lane worlds hunt into their own folder: the replay phase of one hunt must not mark a property
+    # as known because of the other hunt's files.
+    res_ml = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
+                  out_dir=root / "counterexamples-multi-lane", scenario_kinds=list(MULTI_LANE_KINDS))
+    a = hunt_rows(res, root, "single lane")
+    b = hunt_rows(res_ml, root, "multi-lane", prefix="hunt.multi-lane.")
+    return StageOutcome(a.rows + b.rows, a.sections + b.sections, note=a.note)
 
 
-def hunt_rows(res: Any, root: Path) -> StageOutcome:
+def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.") -> StageOutcome:
     """Rows of a HuntResult: ``refuted`` for an exactly replayed violation, else ``unknown`` with how much
-    was searched (the hunter never says safe)."""
+    was searched (the hunter never says safe). world: a label for the section ("single lane", ...);
+    prefix: of the row ids."""
     info = res.to_dict()
     reading = Interpretation.parse(info.get("interpretation", "default")).to_dict() or {"all ambiguities": "default"}
     rows: list[Row] = []
     figures: list[Figure] = []
     for prop, p in sorted(info.get("properties", {}).items()):
-        claim = f"no simulated run from the theorems' hypotheses violates '{prop}'"
+        claim = (f"no simulated {world + ' ' if world else ''}run from the theorems' hypotheses violates '{prop}'")
         searched = (f"{p.get('examples', 0)} examples, {p.get('simulations', 0)} simulations, "
                     f"{p.get('slots', 0):,} slots")
         rel = ""
@@ -115,21 +124,22 @@ def hunt_rows(res: Any, root: Path) -> StageOutcome:
                     figures.append(Figure(png.relative_to(root.resolve()).as_posix(),
                                           f"hunt: counterexample to '{prop}' ({f.name})"))
         if p.get("status") in ("new", "known"):
-            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "refuted",
+            rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "refuted",
                             f"violation replayed exactly: {p.get('message', '')} (found after {searched})", rel))
         elif p.get("status") == "float-only":
-            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "unknown",
+            rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "unknown",
                             f"a float run violated it but the exact replay did not confirm it; {searched}"))
         else:
             best = p.get("best_margin")
-            rows.append(Row("hunt", f"hunt.{prop}", claim, reading, "unknown",
+            rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "unknown",
                             f"no violation found in {searched}; smallest margin reached "
                             f"{'n/a' if best is None else f'{best:.6g} m'} (a bounded search, not a proof)"))
     text = (f"Hypothesis searched {info.get('simulations', 0)} simulations ({info.get('slots', 0):,} slots; "
             f"seed {info.get('seed')}, at most {info.get('max_examples')} examples per property, scenario kinds "
             f"{', '.join(info.get('scenario_kinds', []))}), targeting the smallest margin and shrinking what it "
             "found. A violation is written only after an exact rational replay reproduces it.")
-    return StageOutcome(rows, [Section("hunt: adversarial search through the simulator", text, figures[:6])],
+    title = "hunt: adversarial search through the simulator" + (f" ({world})" if world else "")
+    return StageOutcome(rows, [Section(title, text, figures[:6])],
                         note=text[:80])
 
 

@@ -29,7 +29,8 @@ GROUPS = (
 
     ("prediction-sound", "Certified over boxes: the leader prediction bounds the leader"),
     ("recursive-feasibility", "Certified over boxes: one-step invariance of the initial condition"),
-    ("hunt.", "Counterexample hunting through the simulator"),
+    ("hunt.multi-lane.", "Counterexample hunting through the simulator, multi-lane worlds"),
+    ("hunt.", "Counterexample hunting through the simulator, single lane"),
 )
 
 

@@ -27,9 +27,11 @@ def run(scenario: Scenario, protocol: Protocol, params: Params, interpretation: 
         **options: Any) -> Trace:
     """Simulate *scenario* under *protocol* and *params* (one reading of the ambiguities).
 
-    exact: run in ``fractions.Fraction`` (positions, speeds, decisions and monitors exact; single lane
-    only). iv_move / hv_policy: adversary callbacks (``MoveContext`` -> speed, ``HVContext`` ->
-    acceleration). options: ``solver`` (a FastMPC), ``reference=True`` (per-vehicle cvxpy solves).
+    exact: run in ``fractions.Fraction`` (positions, speeds, decisions and monitors exact; on the
+    multi-lane engine only up to the first slot in which a changing vehicle moves, since the unicycle
+    step is not rational: ``trace.meta['exact_until']``). iv_move / hv_policy: adversary callbacks
+    (``MoveContext`` -> speed, ``HVContext`` -> acceleration). options: ``solver`` (a FastMPC),
+    ``reference=True`` (per-vehicle cvxpy solves).
     """
     if is_multilane(scenario):
         from .lanechange import run_multilane

@@ -21,7 +21,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--plot", metavar="FILE", help="write a PNG figure")
     p.add_argument("--short", action="store_true", help="the shortened CI form")
     p.add_argument("--out", metavar="DIR", help="write the trace(s) (.npz) into DIR")
-    p.add_argument("--exact", action="store_true", help="run in exact rationals (single lane)")
+    p.add_argument("--exact", action="store_true",
+                   help="run in exact rationals (single lane: the whole run; multi-lane: up to the "
+                   "first lane-change motion, recorded as exact_until)")
     p.set_defaults(func=run)
 
 

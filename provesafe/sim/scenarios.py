@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -93,6 +93,27 @@ class ThroughputPoint:
     speed: float
     formed: bool
     seconds: float
+    violations: dict[str, ViolationSummary] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ViolationSummary:
+    """A monitored property broken in a run (float run): how often, and its first step and vehicle."""
+
+    count: int
+    first_step: int
+    first_vehicle: int
+    worst_margin: float
+
+    @staticmethod
+    def of(trace: Trace) -> dict[str, ViolationSummary]:
+        """Per property, the violations the monitors recorded in *trace*."""
+        out: dict[str, ViolationSummary] = {}
+        for prop in sorted({v.property for v in trace.violations}):
+            vs = [v for v in trace.violations if v.property == prop]
+            first = min(vs, key=lambda v: (v.step, v.vehicle))
+            out[prop] = ViolationSummary(len(vs), first.step, first.vehicle, min(float(v.margin) for v in vs))
+        return out
 
 
 def throughput(trace: Trace, spacing: float = 2.5) -> tuple[float, float, float, bool]:
@@ -132,7 +153,7 @@ def fig4(protocol: Protocol, params: Params, interp: Interpretation | None = Non
     out = []
     for share, sc, tr in zip(shares, scenarios, traces, strict=True):
         q, s, v, formed = throughput(tr, float(sc.platoon_spacing or Fraction(5, 2)))
-        out.append(ThroughputPoint(share, q, s, v, formed, float(tr.meta["seconds"])))
+        out.append(ThroughputPoint(share, q, s, v, formed, float(tr.meta["seconds"]), ViolationSummary.of(tr)))
     return out
 
 
@@ -226,11 +247,22 @@ def _run_fig4(protocol: Protocol, params: Params, interp: Interpretation | None,
     text = (f"Fig. 4 ({'short' if short else 'full'} sweep, {len(points)} IV shares): throughput "
             f"{hv_only:.0f} veh/h with HVs only, highest {best.throughput:.0f} veh/h at {100 * best.share:.0f} % IVs; "
             f"platoons formed at 2.5 m in {sum(p.formed for p in points)} of {len(points)} runs. Throughput is "
-            "3600 x mean speed / mean spacing at the last step.")
+            "3600 x mean speed / mean spacing at the last step. " + _fig4_monitors(points, float(params.h)))
     data = {"throughput_definition": "3600 * mean speed / mean spacing at the last step",
             "throughput": [{"share": p.share, "throughput": p.throughput, "spacing": p.spacing, "speed": p.speed,
-                            "formed": p.formed} for p in points]}
+                            "formed": p.formed,
+                            "violations": {k: asdict(v) for k, v in p.violations.items()}} for p in points]}
     return ScenarioResult("fig4", text, figures, data)
+
+
+def _fig4_monitors(points: Sequence[ThroughputPoint], h: float) -> str:
+    """One sentence on what the monitors recorded in the Fig. 4 runs (float runs, not exact evidence)."""
+    parts = [f"{100 * p.share:.0f} % IVs: {prop} x{vs.count} (first at {vs.first_step * h:.2f} s, vehicle "
+             f"{vs.first_vehicle}, worst margin {vs.worst_margin:.2g} m)"
+             for p in points for prop, vs in p.violations.items()]
+    if not parts:
+        return "Monitors (float runs): no violation."
+    return "Monitors (float runs; exact evidence is the hunt's): " + "; ".join(parts) + "."
 
 
 def _run_fig5(protocol: Protocol, params: Params, interp: Interpretation | None, short: bool,
