@@ -109,8 +109,8 @@ def audit(
     var = build_report(variant, params, out_dir=out / "variant", interpretation=interpretation, settings=settings)
     changes, new_ref, volume = compare(base, var)
     throughput = {
-        "baseline": stages.fig4_throughput(baseline, params, settings),
-        "variant": stages.fig4_throughput(variant, params, settings),
+        "baseline": stages.fig4_throughput(base.out_dir),
+        "variant": stages.fig4_throughput(var.out_dir),
     }
     result = AuditResult(out, base, var, changes, new_ref, volume, throughput)
     write_json_atomic(
@@ -168,5 +168,5 @@ def render(result: AuditResult, variant: Protocol, baseline: Protocol) -> str:
             qb, qv = float(b["throughput"]), float(v["throughput"])
             lines.append(f"| {100 * float(b['share']):.0f} % | {qb:.0f} | {qv:.0f} | {100 * (qv - qb) / qb:+.2f} % |")
     else:
-        lines.append("not available")
+        lines.append("not available (the audit ran without the scenarios stage)")
     return "\n".join(lines) + "\n"

@@ -39,11 +39,14 @@ class Settings:
     short_scenarios: bool = True
     stages: tuple[str, ...] = STAGES
     workers: int = 2
+    known_dir: str | None = None
+    """A counterexample folder (``<protocol>/<property>/*.json``) whose files of this protocol the hunt
+    replays first, like Hypothesis's example database (None: none)."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
                 "certify_depth": self.certify_depth, "short_scenarios": self.short_scenarios,
-                "stages": list(self.stages)}
+                "stages": list(self.stages), "known_dir": self.known_dir}
 
 
 @dataclass

@@ -25,7 +25,20 @@ def _settings(args: argparse.Namespace) -> Settings:
         short_scenarios=args.scenarios == "short",
         stages=stages,
         workers=positive_int("--workers", args.workers, maximum=64),
+        known_dir=_known_dir(args.known),
     )
+
+
+def _known_dir(value: str | None) -> str | None:
+    """--known: a folder of stored counterexamples to replay first; default ./counterexamples if it exists."""
+    if value is None:
+        return "counterexamples" if Path("counterexamples").is_dir() else None
+    if value == "none":
+        return None
+    if not Path(value).is_dir():
+        raise UsageError(f"--known {value!r} is not a folder", field="--known", value=value,
+                         hint="Give a counterexample folder (<protocol>/<property>/*.json), or 'none'.")
+    return value
 
 
 def run_report(args: argparse.Namespace) -> int:
@@ -151,6 +164,9 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", choices=("full", "short"), default="full",
                    help="Fig. 4 / Fig. 5 as in the paper (full, default: 11 IV shares x 12 vehicles x 10 s) or "
                    "shortened (short: 3 shares x 4 vehicles x 4 s)")
+    p.add_argument("--known", metavar="DIR", default=None,
+                   help="stored counterexamples the hunt replays first (default: ./counterexamples if it exists; "
+                   "'none': no replay of stored files)")
     p.add_argument("--update-readme", metavar="FILE", default=None, help=argparse.SUPPRESS)
     p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
 

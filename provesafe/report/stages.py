@@ -91,18 +91,58 @@ def hunt_stage(protocol: Protocol, params: Params, interp: Interpretation | None
     from ..hunt.strategies import KINDS, MULTI_LANE_KINDS
 
     single = [k for k in KINDS if k not in MULTI_LANE_KINDS]
-    res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
-               out_dir=root / "counterexamples", scenario_kinds=single)
     # Multi-lane worlds hunt into their own folder: the replay phase of one hunt must not mark a property
     # as known because of the other hunt's files.
+    out_sl, out_ml = root / "counterexamples", root / "counterexamples-multi-lane"
+    seeded_sl = seed_known(settings.known_dir, protocol, out_sl, multi_lane=False)
+    seeded_ml = seed_known(settings.known_dir, protocol, out_ml, multi_lane=True)
+    res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
+               out_dir=out_sl, scenario_kinds=single)
     res_ml = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
-                  out_dir=root / "counterexamples-multi-lane", scenario_kinds=list(MULTI_LANE_KINDS))
-    a = hunt_rows(res, root, "single lane")
-    b = hunt_rows(res_ml, root, "multi-lane", prefix="hunt.multi-lane.")
+                  out_dir=out_ml, scenario_kinds=list(MULTI_LANE_KINDS))
+    a = hunt_rows(res, root, "single lane", known=(settings.known_dir, seeded_sl))
+    b = hunt_rows(res_ml, root, "multi-lane", prefix="hunt.multi-lane.", known=(settings.known_dir, seeded_ml))
     return StageOutcome(a.rows + b.rows, a.sections + b.sections, note=a.note)
 
 
-def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.") -> StageOutcome:
+def _is_multi_lane_file(doc: dict[str, Any]) -> bool:
+    kind = str((doc.get("found") or {}).get("scenario_kind") or "")
+    if kind:
+        return kind.startswith("ml-")
+    vehicles = (doc.get("scenario") or {}).get("vehicles") or []
+    return (len({v.get("lane", 0) for v in vehicles}) > 1
+            or any(v.get("target_lane") is not None for v in vehicles))
+
+
+def seed_known(known_dir: str | None, protocol: Protocol, out: Path, *, multi_lane: bool) -> int:
+    """Copy the stored counterexamples of *protocol* (by id; the hunt's replay phase checks the definition
+    hash) from *known_dir* into the hunt folder *out*, single-lane or multi-lane ones only; the number copied.
+    A file that is not JSON is skipped here and left for ``provesafe replay`` to report."""
+    if not known_dir:
+        return 0
+    src = Path(known_dir) / protocol.id
+    if not src.is_dir():
+        return 0
+    n = 0
+    for path in sorted(src.glob("*/*.json")):
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if not isinstance(doc, dict) or _is_multi_lane_file(doc) != multi_lane:
+            continue
+        dst = out / protocol.id / path.parent.name
+        dst.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, dst / path.name)
+        png = path.with_suffix(".png")
+        if png.exists():
+            shutil.copyfile(png, dst / png.name)
+        n += 1
+    return n
+
+
+def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.",
+              known: tuple[str | None, int] = (None, 0)) -> StageOutcome:
     """Rows of a HuntResult: ``refuted`` for an exactly replayed violation, else ``unknown`` with how much
     was searched (the hunter never says safe). world: a label for the section ("single lane", ...);
     prefix: of the row ids."""
@@ -137,7 +177,10 @@ def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.") -> S
     text = (f"Hypothesis searched {info.get('simulations', 0)} simulations ({info.get('slots', 0):,} slots; "
             f"seed {info.get('seed')}, at most {info.get('max_examples')} examples per property, scenario kinds "
             f"{', '.join(info.get('scenario_kinds', []))}), targeting the smallest margin and shrinking what it "
-            "found. A violation is written only after an exact rational replay reproduces it.")
+            "found. A violation is written only after an exact rational replay reproduces it."
+            + (f" First replayed: {known[1]} stored counterexample file(s) of this protocol from {known[0]}/ "
+               "(a stored file counts only if it still reproduces exactly)." if known[0] else
+               " No stored counterexamples were replayed (none given)."))
     title = "hunt: adversarial search through the simulator" + (f" ({world})" if world else "")
     return StageOutcome(rows, [Section(title, text, figures[:6])],
                         note=text[:80])
@@ -164,14 +207,13 @@ def scenario_stage(protocol: Protocol, params: Params, interp: Interpretation | 
                         note="fig4, fig5")
 
 
-def fig4_throughput(protocol: Protocol, params: Params, settings: Settings) -> Any:
-    """The Fig. 4 throughput curve (IV share -> throughput) for an audit."""
-    try:
-        from ..sim import scenarios
-    except ImportError:
+def fig4_throughput(report_dir: Path) -> Any:
+    """The Fig. 4 throughput curve (IV share -> throughput) of a built report, for an audit; None when the
+    report ran without its scenarios stage."""
+    path = Path(report_dir) / "scenarios" / "fig4.json"
+    if not path.exists():
         return None
-    res = scenarios.run_named("fig4", protocol, params, None, short=settings.short_scenarios, out_dir=None)
-    return res.to_dict().get("throughput")
+    return json.loads(path.read_text()).get("throughput")
 
 
 def copy_tree(src: Path, dst: Path) -> None:

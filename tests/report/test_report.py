@@ -97,3 +97,36 @@ def test_audit_of_a_broken_variant_exits_1(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "a" / "audit.json").read_text())
     assert doc["worse"]
     assert any(c["id"] == "hunt.collision" and c["variant"] == "refuted" for c in doc["new_refutations"])
+
+
+def test_stored_counterexamples_are_split_by_world(tmp_path: Path) -> None:
+    """seed_known copies every stored lmk file once: the multi-lane ones to the multi-lane hunt only."""
+    from provesafe.report.stages import seed_known
+
+    proto = get_protocol("lmk")
+    stored = sorted((ROOT / "counterexamples" / "lmk").glob("*/*.json"))
+    n_sl = seed_known(str(ROOT / "counterexamples"), proto, tmp_path / "sl", multi_lane=False)
+    n_ml = seed_known(str(ROOT / "counterexamples"), proto, tmp_path / "ml", multi_lane=True)
+    assert len(stored) == n_sl + n_ml
+    assert (tmp_path / "ml" / "lmk" / "collision" / "52dfe34d21bd.json").exists()
+    assert not (tmp_path / "sl" / "lmk" / "collision" / "52dfe34d21bd.json").exists()
+
+
+def test_report_replays_the_stored_multi_lane_collision(tmp_path: Path) -> None:
+    """With the committed folder as --known, the exactly replayed multi-lane collision is a refuted row."""
+    settings = Settings(seed=0, hunt_examples=4, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1,
+                        known_dir=str(ROOT / "counterexamples"))
+    res = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "r", settings=settings)
+    doc = json.loads((res.out_dir / "verdicts.json").read_text())
+    rows = {r["id"]: r for r in doc["verdicts"]}
+    assert "refuted" == rows["hunt.multi-lane.collision"]["verdict"]
+    assert rows["hunt.multi-lane.collision"]["evidence"].endswith("52dfe34d21bd.json")
+
+
+def test_report_rejects_a_missing_known_folder(tmp_path: Path) -> None:
+    """--known naming no folder is bad input: exit 2 and the flag named, no traceback."""
+    cmd = [sys.executable, "-m", "provesafe.cli", "report", "--known", str(tmp_path / "nope"), "--out",
+           str(tmp_path / "r")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert 2 == proc.returncode
+    assert "--known" in proc.stderr and "Traceback" not in proc.stderr
