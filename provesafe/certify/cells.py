@@ -94,20 +94,10 @@ def uniform_edges(lo: Fraction, hi: Fraction, n: int) -> list[Fraction]:
 
 def linear_threshold(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction] | None:
     """(dimension, t) when the decision expression is c (x - t) in one cell variable x, rational c, t."""
-    free = [s for s in d.free_symbols if s.name in names]  # type: ignore[attr-defined]
-    if len(free) != 1 or len(d.free_symbols) != 1:
-        return None
-    x = free[0]
-    if not d.is_polynomial(x):
-        return None
-    poly = sp.Poly(d, x)
-    if poly.degree() != 1:
-        return None
-    c1, c0 = poly.all_coeffs()
-    if not (c1.is_Rational and c0.is_Rational):
-        return None
-    t = -c0 / c1
-    return list(names).index(x.name), Fraction(int(t.p), int(t.q))  # type: ignore[attr-defined]
+    from .grid import linear_clip
+
+    lin = linear_clip(d, names)
+    return None if lin is None else (lin[0], lin[1])
 
 
 def clip_thresholds(problem: Problem) -> list[set[Fraction]]:

@@ -87,7 +87,8 @@ class _Node:
     positive: bool
 
 
-def _linear(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction, bool] | None:
+def linear_clip(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction, bool] | None:
+    """(dimension, t, increasing) when *d* is c (x - t) in one cell variable x with rational c, t."""
     free = list(d.free_symbols)
     if len(free) != 1 or free[0].name not in names:  # type: ignore[attr-defined]
         return None
@@ -198,7 +199,7 @@ def _margin_plan(label: str, expr: sp.Expr, names: tuple[str, ...], cuts: list[l
     nodes = case_nodes(expr)
     info = []
     for n in nodes:
-        lin = _linear(decision_expr(n), names)
+        lin = linear_clip(decision_expr(n), names)
         info.append(_Node(n, *lin) if lin else _Node(n, None, None, True))
     terms = sp.Add.make_args(expr)
     term_nodes = [tuple(nodes.index(n) for n in case_nodes(t)) for t in terms]

@@ -493,10 +493,17 @@ def rhs_values(model: HorizonModel, vL: Any, gap: Any) -> np.ndarray:
 
 def solve_mpc_cvxpy(model: HorizonModel, objective: Objective, state: MPCState) -> MPCResult:
     """The per-vehicle reference: MPC (5) solved by cvxpy + Clarabel, plan re-checked in floats."""
-    import cvxpy as cp
-
     weights = tuple(float(w) for w in objective.weights(model.horizon))
     prob = _cvxpy_problem(model, objective.shape_key(), weights)
+    targets = objective_targets(model, objective, state)
+    return _solve_prepared(prob, model, state, targets / float(model.h) if len(targets) else np.zeros(1))
+
+
+def _solve_prepared(prob: Any, model: HorizonModel, state: MPCState, target: np.ndarray | None) -> MPCResult:
+    """Set the DPP parameters of *prob* for *state* (and the objective *target*, if any), solve with
+    Clarabel, map the status (``status.classify``) and re-check the plan."""
+    import cvxpy as cp
+
     lo0, hi0 = model.bounds0(state.v)
     start = time.perf_counter()
     if lo0 > hi0:
@@ -505,8 +512,8 @@ def solve_mpc_cvxpy(model: HorizonModel, objective: Objective, state: MPCState) 
     prob.params["hi0"].value = hi0
     for p, row in enumerate(rhs_values(model, state.vL, state.gap)):
         prob.params[f"rhs{p}"].value = row
-    targets = objective_targets(model, objective, state)
-    prob.params["target"].value = targets / float(model.h) if len(targets) else np.zeros(1)
+    if target is not None:
+        prob.params["target"].value = target
     try:
         prob.problem.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
                            tol_feas=SOLVER_TOL)
@@ -520,25 +527,8 @@ def solve_mpc_cvxpy(model: HorizonModel, objective: Objective, state: MPCState) 
 def solve_feasibility_cvxpy(model: HorizonModel, state: MPCState) -> MPCResult:
     """MPC (5) as a pure feasibility problem (zero objective) solved by cvxpy + Clarabel, plan re-checked in
     floats; the status goes through ``status.classify`` like every other solve."""
-    import cvxpy as cp
 
-    prob = _cvxpy_feasibility(model)
-    lo0, hi0 = model.bounds0(state.v)
-    start = time.perf_counter()
-    if lo0 > hi0:
-        return MPCResult(SolveStatus(Outcome.INFEASIBLE, "empty-speed-range", "bounds"), seconds=0.0)
-    prob.params["lo0"].value = lo0
-    prob.params["hi0"].value = hi0
-    for p, row in enumerate(rhs_values(model, state.vL, state.gap)):
-        prob.params[f"rhs{p}"].value = row
-    try:
-        prob.problem.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
-                           tol_feas=SOLVER_TOL)
-        status = classify(prob.problem.status, "cvxpy/clarabel")
-    except cp.error.SolverError as exc:
-        status = SolveStatus(Outcome.UNKNOWN, f"solver-error: {exc}", "cvxpy/clarabel")
-    plan = None if prob.u.value is None else np.asarray(prob.u.value, dtype=float)
-    return _finish(model, status, plan, state, time.perf_counter() - start)
+    return _solve_prepared(_cvxpy_feasibility(model), model, state, None)
 
 
 # --- MPC (15): the convex (longitudinal, single-lane) part of the lane-change MPC --------------------

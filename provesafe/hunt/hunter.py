@@ -297,6 +297,16 @@ class _State:
     batch: bool = True
 
 
+def _count(out: PropertyHunt, case: Case, ev: Any, prop: str) -> None:
+    """Count one simulation of *case* into *out*: simulations, batch share, slots, smallest margin."""
+    out.simulations += 1
+    out.batch_simulations += ev.path == "batch"
+    out.slots += case.scenario.steps
+    score = ev.scores.get(prop, math.inf)
+    if score < out.best_margin:
+        out.best_margin, out.best_kind = score, case.kind
+
+
 def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpretation, state: _State,
            data: Any) -> None:
     from hypothesis import target
@@ -326,12 +336,7 @@ def _probe(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Interpre
         out.errors += 1
         out.first_error = out.first_error or f"{exc.__class__.__name__}: {exc}"
         return
-    out.simulations += 1
-    out.batch_simulations += ev.path == "batch"
-    out.slots += case.scenario.steps
-    score = ev.scores.get(prop, math.inf)
-    if score < out.best_margin:
-        out.best_margin, out.best_kind = score, case.kind
+    _count(out, case, ev, prop)
     guide = ev.guides.get(prop)
     if guide is not None and math.isfinite(guide):
         target(guide, label=prop)
@@ -360,12 +365,7 @@ def run_corners(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Int
                 out.errors += 1
                 out.first_error = out.first_error or f"{exc.__class__.__name__}: {exc}"
                 continue
-        out.simulations += 1
-        out.batch_simulations += ev.path == "batch"
-        out.slots += case.scenario.steps
-        score = ev.scores.get(prop, math.inf)
-        if score < out.best_margin:
-            out.best_margin, out.best_kind = score, case.kind
+        _count(out, case, ev, prop)
         if ev.violates(prop):
             out.first_hit = out.simulations
             out.first_hit_seconds = time.perf_counter() - out.started

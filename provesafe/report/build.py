@@ -171,27 +171,25 @@ def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | Non
     names = [n for n in STAGES if n in settings.stages]
     done: dict[str, tuple[stages.StageOutcome, float]] = {}
     bar = _Bar(names) if sys.stderr.isatty() else None
-    if settings.workers <= 1 or len(names) <= 1:
-        for name in names:
+    import concurrent.futures as cf
+    import multiprocessing
+
+    # Every stage runs in a fresh spawned process (max_tasks_per_child=1), whatever the number of workers:
+    # a stage's output then depends only on its inputs, not on which stage ran before it in the same process
+    # (engines keep caches whose float round-off can steer a Hypothesis search), so a report is reproducible
+    # with any --workers. The longest stage goes first; the others queue behind on the second worker.
+    order = sorted(names, key=lambda n: 0 if n == "prove" else 1)
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=max(1, settings.workers), mp_context=ctx,
+                                max_tasks_per_child=1) as pool:
+        futures = {pool.submit(_timed_stage, n, protocol, params, interp, settings, root): n for n in order}
+        for fut in cf.as_completed(futures):
+            name = futures[fut]
             if progress:
                 progress(name)
-            done[name] = _timed_stage(name, protocol, params, interp, settings, root)
+            done[name] = fut.result()
             if bar:
                 bar.finish(name, done[name][1])
-    else:
-        import concurrent.futures as cf
-        import multiprocessing
-
-        # the longest stage first, the others queue behind on the second worker
-        order = sorted(names, key=lambda n: 0 if n == "prove" else 1)
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=settings.workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_timed_stage, n, protocol, params, interp, settings, root): n for n in order}
-            for fut in cf.as_completed(futures):
-                name = futures[fut]
-                done[name] = fut.result()
-                if bar:
-                    bar.finish(name, done[name][1])
     if bar:
         bar.close()
     return {n: done[n] for n in names}
