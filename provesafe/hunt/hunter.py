@@ -16,9 +16,10 @@ searched.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -297,6 +298,45 @@ class _State:
     batch: bool = True
 
 
+@contextlib.contextmanager
+def _no_local_constants() -> Iterator[None]:
+    """Switch off Hypothesis' pool of constants mined from "local" modules for the hunt's own runs.
+
+    Recent Hypothesis versions mix literals found in the source of every imported module outside
+    site-packages into generation. For a seeded hunt that made the search depend on where provesafe
+    is installed (a source checkout is local, an installed copy is not) and on which modules happened
+    to be imported before (another report stage in the same process): same seed, different scenarios.
+    The hunt's scenario space is defined by ``ScenarioSpace``, not by our source's literals, so the pool
+    is emptied while the hunt runs and restored after. This uses a private Hypothesis name; where it
+    does not exist (other versions), nothing is changed.
+    """
+    try:
+        from hypothesis.internal.conjecture import providers as hp
+    except ImportError:  # pragma: no cover - Hypothesis is a core dependency
+        yield
+        return
+    original = getattr(hp, "_get_local_constants", None)
+    local = getattr(hp, "_local_constants", None)
+    cache: Any = getattr(getattr(hp, "CONSTANTS_CACHE", None), "cache", None)
+    if original is None or local is None or not hasattr(cache, "clear"):
+        yield
+        return
+    empty = type(local)(**{f: type(getattr(local, f))(**_sorted_set_key(getattr(local, f)))
+                           for f in ("integers", "floats", "bytes", "strings")})
+    cache.clear()
+    hp._get_local_constants = lambda: empty  # type: ignore[attr-defined]
+    try:
+        yield
+    finally:
+        hp._get_local_constants = original  # type: ignore[attr-defined]
+        cache.clear()
+
+
+def _sorted_set_key(sorted_set: Any) -> dict[str, Any]:
+    key = getattr(sorted_set, "key", None)
+    return {} if key is None else {"key": key}
+
+
 def _count(out: PropertyHunt, case: Case, ev: Any, prop: str) -> None:
     """Count one simulation of *case* into *out*: simulations, batch share, slots, smallest margin."""
     out.simulations += 1
@@ -405,7 +445,8 @@ def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp:
                    suppress_health_check=list(HealthCheck))(hseed(seed)(given(st.data())(test)))
     out.phases += ["generate", "target"]
     try:
-        run()
+        with _no_local_constants():
+            run()
     except _Violated:
         if shrink:
             out.phases.append("shrink")

@@ -21,3 +21,17 @@ def _summary(seed: int) -> dict:
 def test_same_seed_same_result() -> None:
     """Two runs with seed 3 and 8 examples agree on everything but the time taken."""
     assert _summary(3) == _summary(3)
+
+
+def test_hunt_ignores_hypothesis_local_constants() -> None:
+    """During a hunt Hypothesis' pool of constants mined from local modules is empty, and restored after
+    (otherwise a seeded hunt depends on where provesafe is installed)."""
+    from hypothesis.internal.conjecture import providers
+
+    from provesafe.hunt.hunter import _no_local_constants
+
+    original = providers._get_local_constants
+    with _no_local_constants():
+        inside = providers._get_local_constants()
+        assert [0, 0, 0, 0] == [len(getattr(inside, f)) for f in ("integers", "floats", "bytes", "strings")]
+    assert original is providers._get_local_constants
