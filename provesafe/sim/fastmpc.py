@@ -617,12 +617,7 @@ class FastMPC:
             sol = solve_active_set(sub, a, xin[work], z0[work], self.active_set_settings)
             sol.z[rows, pin[rows]] = 0.0
             self.active_set_tries += work.size
-            ok = ipm_accept(sub, sol) & self._recheck_ok(group, part_of, work, sol.x)
-            hit = work[ok]
-            X[hit], Z[hit] = sol.x[ok], sol.z[ok]
-            solved[hit] = True
-            how[hit] = 1
-            self.active_set_hits += int(ok.sum())
+            ok = self._accept(sub, sol, group, part_of, work, X, Z, solved, how)
             # next guess for the others: add the violated rows (only the worst one if that would make more
             # than N), drop the rows with a negative multiplier
             bad = (~ok & (sol.converged | ((rnd == 0) & have[work]))).nonzero()[0]
@@ -687,13 +682,20 @@ class FastMPC:
             except RuntimeError:  # NNLS iteration limit: no multipliers, so the KKT check rejects the point
                 continue
             sol.z[r, tight] = z
-        ok = ipm_accept(sub, sol) & self._recheck_ok(group, part_of, many, sol.x)
-        hit = many[ok]
+        ok = self._accept(sub, sol, group, part_of, many, X, Z, solved, how)
+        self.vertex_hits += int(ok.sum())
+
+    def _accept(self, sub: Any, sol: Any, group: Any, part_of: Any, idx: np.ndarray, X: np.ndarray,
+                Z: np.ndarray, solved: np.ndarray, how: np.ndarray) -> np.ndarray:
+        """Accept the active-set candidates *sol* for the requests *idx* that pass the KKT check and the
+        plan re-check: store them in X, Z, mark them solved (how = 1) and count them; the accepted mask."""
+        ok = ipm_accept(sub, sol) & self._recheck_ok(group, part_of, idx, sol.x)
+        hit = idx[ok]
         X[hit], Z[hit] = sol.x[ok], sol.z[ok]
         solved[hit] = True
         how[hit] = 1
         self.active_set_hits += int(ok.sum())
-        self.vertex_hits += int(ok.sum())
+        return ok
 
     def _shift(self, t: _Template) -> np.ndarray:
         """(m, m) 0/1 matrix: row r of the next slot corresponds to the rows S[r] of this slot (the horizon
