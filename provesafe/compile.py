@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from .ball import Ball, Undecided, rmax, rmin
+from .ball import sqrt as ball_sqrt
+
 Number = Fraction | int
 
 
@@ -50,7 +53,11 @@ def numpy_function(expr: sp.Expr, names: Sequence[str]) -> Callable[..., Any]:
 
 
 def exact_function(expr: sp.Expr, names: Sequence[str]) -> Callable[..., Fraction | sp.Expr]:
-    """An exact evaluator: ``f(*fractions) -> Fraction`` (or an exact sympy number for sqrt etc.)."""
+    """An exact evaluator: ``f(*fractions) -> Fraction`` (or an exact sympy number for sqrt etc.).
+
+    Arguments may also be ``ball.Ball`` enclosures (the non-rational part of an exact replay): the result
+    is then a Ball enclosing the value; Max/Min enclose without deciding an order, a square root is
+    enclosed, and any other non-polynomial node raises ``ball.Undecided``."""
     index = {n: i for i, n in enumerate(names)}
     free = {s.name for s in expr.free_symbols}  # type: ignore[attr-defined]
     missing = free - set(names)
@@ -59,7 +66,7 @@ def exact_function(expr: sp.Expr, names: Sequence[str]) -> Callable[..., Fractio
     node = _build(expr, index)
 
     def evaluate(*args: Number) -> Fraction | sp.Expr:
-        return node(tuple(Fraction(a) for a in args))
+        return node(tuple(a if isinstance(a, Ball) else Fraction(a) for a in args))
 
     return evaluate
 
@@ -93,8 +100,8 @@ def _build(e: sp.Basic, index: dict[str, int]) -> _Node:
         return lambda xs: base(xs) ** n
     if isinstance(e, (sp.Max, sp.Min)):
         parts = [_build(a, index) for a in e.args]
-        pick = max if isinstance(e, sp.Max) else min
-        return lambda xs: pick(p(xs) for p in parts)
+        pick = rmax if isinstance(e, sp.Max) else rmin
+        return lambda xs: pick([p(xs) for p in parts])
     if isinstance(e, sp.Abs):
         inner = _build(e.args[0], index)
         return lambda xs: abs(inner(xs))
@@ -102,7 +109,13 @@ def _build(e: sp.Basic, index: dict[str, int]) -> _Node:
     syms = sorted(e.free_symbols, key=lambda s: s.name)  # type: ignore[attr-defined]
     pos = [index[s.name] for s in syms]  # type: ignore[attr-defined]
 
+    root = (_build(e.base, index) if isinstance(e, sp.Pow) and e.exp == sp.Rational(1, 2) else None)
+
     def symbolic(xs: tuple[Fraction, ...]) -> Any:
+        if any(isinstance(x, Ball) for x in xs):
+            if root is not None:
+                return ball_sqrt(root(xs))
+            raise Undecided(f"no enclosure for the node {type(e).__name__} of an exact formula")
         sub = {s: sp.Rational(xs[i].numerator, xs[i].denominator) for s, i in zip(syms, pos, strict=True)}
         return e.xreplace(sub)
 
@@ -110,9 +123,10 @@ def _build(e: sp.Basic, index: dict[str, int]) -> _Node:
 
 
 def to_fraction(x: Any) -> Fraction:
-    """An exact sympy rational or Fraction as a Fraction (raises for irrational values)."""
-    if isinstance(x, Fraction):
-        return x
+    """An exact sympy rational or Fraction as a Fraction (raises for irrational values); a ``Ball`` (the
+    enclosure of a non-rational value in an exact replay) passes through."""
+    if isinstance(x, Fraction | Ball):
+        return x  # type: ignore[return-value]
     if isinstance(x, int):
         return Fraction(x)
     if isinstance(x, sp.Rational):

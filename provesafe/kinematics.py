@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import sympy as sp
 
-__all__ = ["SpeedRange", "UnicycleState", "speed_bounds", "step_1d", "step_unicycle"]
+__all__ = ["SpeedRange", "UnicycleState", "speed_bounds", "step_1d", "step_unicycle", "step_unicycle_enclosed"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -85,6 +85,21 @@ def step_unicycle(state: UnicycleState, v: Any, omega: Any, h: Any) -> UnicycleS
     if any(isinstance(value, (Fraction, sp.Basic)) for value in values):
         return _unicycle_exact(state, v, omega, h)
     return _unicycle_float(state, float(v), float(omega), float(h))
+
+
+def step_unicycle_enclosed(state: UnicycleState, v: Any, omega: Any, h: Any) -> UnicycleState:
+    """Eq. (1) with rigorous enclosures: the inputs are Fractions or ``ball.Ball`` values, and so is the pose.
+
+    Written as x' = x + v h sinc(omega h/2) cos(theta + omega h/2) (the same chord as eq. (1); sinc(0) = 1),
+    y' likewise with sin, theta' = theta + omega h [m, m, rad]. Each trigonometric value is an outward-rounded
+    ball, so the result contains the exact pose; with omega = 0 and theta = 0 it stays an exact Fraction."""
+    from . import ball
+
+    half = omega * h / 2
+    chord = v * h * ball.sinc(half)
+    heading = state.theta + half
+    return UnicycleState(state.x + chord * ball.cos(heading), state.y + chord * ball.sin(heading),
+                         state.theta + omega * h)
 
 
 def _unicycle_float(state: UnicycleState, v: float, omega: float, h: float) -> UnicycleState:

@@ -43,6 +43,7 @@ import numpy as np
 import sympy as sp
 
 from .. import claims
+from ..ball import rmin
 from ..compile import exact_function, numpy_function, to_fraction
 from ..errors import InvalidVariant
 from ..interpretations import AMBIGUITIES, Interpretation
@@ -180,8 +181,9 @@ class HorizonModel:
         return np.moveaxis(out, 0, -1)
 
     def first_move_margin_exact(self, u: Fraction, vL: Fraction, gap: Fraction) -> Fraction:
-        """min_k margin of "first move u then brake", in exact rationals [m]."""
-        return min(to_fraction(f(u, vL, gap)) for f in self._ex_first)
+        """min_k margin of "first move u then brake", in exact rationals [m] (a ``ball.Ball`` enclosure when
+        vL or gap is one)."""
+        return rmin([to_fraction(f(u, vL, gap)) for f in self._ex_first])
 
     def plan_margins_exact(self, plan: Sequence[Fraction], vL: Fraction, gap: Fraction) -> list[Fraction]:
         """The N horizon margins of a plan, exactly [m]."""

@@ -7,7 +7,11 @@ short hash is taken over the canonical scenario, params, protocol hash, interpre
 so re-finding the same counterexample rewrites the same file instead of adding a duplicate.
 
 Nothing is written that has not been replayed with ``exact=True`` (Fraction arithmetic) and shown to
-violate its property: a float-only violation is not a counterexample.
+violate its property: a float-only violation is not a counterexample. In a multi-lane replay the pose of a
+vehicle that changes lanes is not rational (the unicycle of eq. (1)); from its first turning slot on, the
+replay carries it as rigorous ball enclosures (``provesafe.ball``), every comparison decided for all points
+of the balls. A violation found there has no exact margin but exact rational bounds (``margin_bounds``,
+upper bound < 0 or <= 0 as the property needs): it is confirmed by interval arithmetic.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..ball import Ball
 from ..errors import InvalidCounterexample
 from ..interpretations import Interpretation
 from ..params import Params
@@ -60,7 +65,8 @@ class Counterexample:
     """A scenario that violates ``property`` under (protocol, params, interpretation).
 
     step / vehicle / margin: the first violation of the property in the exact replay (margin [m] as
-    an exact Fraction where the simulator gives one).
+    an exact Fraction where the simulator gives one); margin_bounds: exact rational bounds [m] of a margin
+    known only as an enclosure (interval arithmetic after a lane change has started turning).
     """
 
     protocol_id: str
@@ -77,6 +83,7 @@ class Counterexample:
     found: Found = field(default_factory=Found)
     protocol_file: str | None = None
     provesafe_version: str = __version__
+    margin_bounds: tuple[Fraction, Fraction] | None = None
 
     def key(self) -> dict[str, Any]:
         """The canonical identity: what the short hash is taken over."""
@@ -108,6 +115,9 @@ class Counterexample:
             "scenario": scenario_to_json(self.scenario),
             "found": self.found.to_dict(),
         }
+        if self.margin_bounds is not None:
+            d["violation"]["margin_bounds"] = [exact_text(b) for b in self.margin_bounds]
+            d["violation"]["arithmetic"] = "interval"
         if self.protocol_file is not None:
             d["protocol"]["file"] = self.protocol_file
         if replay is not None:
@@ -146,12 +156,18 @@ class ReplayResult:
     violations: list[dict[str, Any]] = field(default_factory=list)
     trace: Trace | None = field(default=None, repr=False)
     source: str | None = None
+    margin_bounds: tuple[Fraction, Fraction] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"exact": True, "reproduces": self.reproduces, "identical": self.identical, "step": self.step,
-                "vehicle": self.vehicle, "margin": None if self.margin is None else exact_text(self.margin),
-                "margin_float": self.margin_float, "protocol_matches": self.protocol_matches,
-                "message": self.message, "violations": self.violations}
+        d: dict[str, Any] = {
+            "exact": True, "reproduces": self.reproduces, "identical": self.identical, "step": self.step,
+            "vehicle": self.vehicle, "margin": None if self.margin is None else exact_text(self.margin),
+            "margin_float": self.margin_float, "protocol_matches": self.protocol_matches,
+            "message": self.message, "violations": self.violations}
+        if self.margin_bounds is not None:
+            d["margin_bounds"] = [exact_text(b) for b in self.margin_bounds]
+            d["arithmetic"] = "interval"
+        return d
 
 
 def exact_margin(value: Any) -> Fraction | None:
@@ -170,6 +186,18 @@ def exact_margin(value: Any) -> Fraction | None:
     return None
 
 
+BOUND_DIGITS = 30
+"""Enclosure bounds are rounded outward to this many decimal places (still rigorous bounds, shorter text)."""
+
+
+def margin_bounds(value: Any) -> tuple[Fraction, Fraction] | None:
+    """Exact rational bounds (lower, upper) [m] of a margin known as a ``ball.Ball``, rounded outward to
+    ``BOUND_DIGITS`` decimals; None for any other value."""
+    if not isinstance(value, Ball):
+        return None
+    return value.bounds(BOUND_DIGITS)
+
+
 def first_violation(trace: Trace, prop: str) -> Violation | None:
     """The earliest violation of *prop* in *trace* (lowest step, then vehicle index)."""
     hits = [v for v in trace.violations if v.property == prop]
@@ -178,8 +206,12 @@ def first_violation(trace: Trace, prop: str) -> Violation | None:
 
 def violation_dict(v: Violation) -> dict[str, Any]:
     m = exact_margin(v.margin)
-    return {"property": v.property, "step": int(v.step), "vehicle": int(v.vehicle),
-            "margin": None if m is None else exact_text(m), "margin_float": float(v.margin), "detail": v.detail}
+    d = {"property": v.property, "step": int(v.step), "vehicle": int(v.vehicle),
+         "margin": None if m is None else exact_text(m), "margin_float": float(v.margin), "detail": v.detail}
+    b = margin_bounds(v.margin)
+    if b is not None:
+        d["margin_bounds"] = [exact_text(x) for x in b]
+    return d
 
 
 def run_exact(protocol: Protocol, params: Params, interp: Interpretation, scenario: Scenario) -> Trace:
@@ -197,15 +229,27 @@ def check_exact(protocol: Protocol, params: Params, interp: Interpretation, scen
     trace = run_exact(protocol, params, interp, scenario)
     hit = first_violation(trace, prop)
     others = [violation_dict(v) for v in sorted(trace.violations, key=lambda v: (v.step, v.vehicle))[:50]]
+    meta = trace.meta if isinstance(trace.meta, dict) else {}
     if hit is None:
         msg = f"the exact replay shows no '{prop}' violation"
-        until = trace.meta.get("exact_until") if isinstance(trace.meta, dict) else None
+        until = meta.get("exact_until")
         if until is not None and until < scenario.steps:
-            msg += (f" in steps 0..{until}: it is exact up to the first slot a vehicle changing lanes moves (the "
-                    "unicycle step of eq. (1) is not rational); a float violation after that is not confirmed")
+            msg += (f" in steps 0..{until}: the replay stopped there ({meta.get('undecided') or 'not covered'}); "
+                    "a float violation after that is not confirmed")
         return ReplayResult(prop, False, False, None, None, None, None, protocol_matches, msg, others, trace,
                             source)
     margin = exact_margin(hit.margin)
+    bounds = margin_bounds(hit.margin)
+    if bounds is not None:
+        identical = (recorded is None or (recorded.step == hit.step and recorded.vehicle == hit.vehicle
+                                          and recorded.margin_bounds is not None
+                                          and recorded.margin_bounds[0] <= bounds[1]
+                                          and bounds[0] <= recorded.margin_bounds[1]))
+        msg = _hit_message(prop, int(hit.step), int(hit.vehicle), None, bounds, meta.get("interval_from"))
+        if not protocol_matches:
+            msg += "; the protocol definition has changed since the file was written (hash differs)"
+        return ReplayResult(prop, True, identical, int(hit.step), int(hit.vehicle), None, float(hit.margin),
+                            protocol_matches, msg, others, trace, source, bounds)
     if margin is None:
         msg = (f"the exact replay shows a '{prop}' violation at step {hit.step}, but its margin is not an exact "
                "rational; it is not counted as reproduced")
@@ -223,7 +267,12 @@ def check_exact(protocol: Protocol, params: Params, interp: Interpretation, scen
                         protocol_matches, msg, others, trace, source)
 
 
-def _hit_message(prop: str, step: int, vehicle: int, margin: Fraction | None) -> str:
+def _hit_message(prop: str, step: int, vehicle: int, margin: Fraction | None,
+                 bounds: tuple[Fraction, Fraction] | None = None, interval_from: int | None = None) -> str:
+    if bounds is not None:
+        return (f"'{prop}' violated at step {step} by vehicle {vehicle}, margin {float(bounds[1]):.9g} m (exact "
+                f"rational bounds {float(bounds[1] - bounds[0]):.1e} m apart), exact replay with interval "
+                f"arithmetic (ball enclosures of the turning vehicle's pose from step {interval_from})")
     shown = "?" if margin is None else f"{exact_text(margin)} m ({float(margin):.6g} m)"
     return f"'{prop}' violated at step {step} by vehicle {vehicle}, margin {shown}, exact replay"
 
@@ -296,6 +345,19 @@ def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counter
         mfloat = float(mfloat)
     except ValueError:
         raise src.fail("violation.margin_float", "must be a number", mfloat) from None
+    bounds = None
+    if viol.get("margin_bounds") is not None:
+        mb = viol["margin_bounds"]
+        if not isinstance(mb, list) or len(mb) != 2:
+            raise src.fail("violation.margin_bounds", "must be a list of two exact numbers [lower, upper]", mb)
+        lo_b = parse_exact(mb[0], "violation.margin_bounds[0]", src)
+        hi_b = parse_exact(mb[1], "violation.margin_bounds[1]", src)
+        if lo_b > hi_b:
+            raise src.fail("violation.margin_bounds", "must have lower <= upper", mb)
+        bounds = (lo_b, hi_b)
+    arith = viol.get("arithmetic", "interval" if bounds is not None else "exact")
+    if arith not in ("exact", "interval") or (arith == "interval") != (bounds is not None):
+        raise src.fail("violation.arithmetic", "must be 'interval' exactly when margin_bounds is given", arith)
     detail = viol.get("detail", "")
     if not isinstance(detail, str):
         raise src.fail("violation.detail", "must be text", detail)
@@ -311,7 +373,7 @@ def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counter
                   found_t.get("scenario_kind") if isinstance(found_t.get("scenario_kind"), str) else None)
     version = data.get("provesafe", __version__)
     cx = Counterexample(proto["id"], proto["hash"], interp, params, prop, scenario, viol["step"], viol["vehicle"],
-                        margin, mfloat, detail, found, pfile, str(version))
+                        margin, mfloat, detail, found, pfile, str(version), bounds)
     if "hash" in data and data["hash"] != cx.short_hash():
         raise src.fail("hash", f"does not match the content (expected {cx.short_hash()}); the file was edited",
                        data["hash"], hint="Remove the 'hash' key to accept an edited file, or restore it.")
@@ -361,8 +423,9 @@ class WriteResult:
 def with_replay(cx: Counterexample, rr: ReplayResult) -> Counterexample:
     """The counterexample with its violation fields taken from an exact replay."""
     assert rr.reproduces and rr.step is not None and rr.vehicle is not None
-    return replace(cx, step=rr.step, vehicle=rr.vehicle, margin=rr.margin,
-                   margin_float=float(rr.margin) if rr.margin is not None else float("nan"))
+    return replace(cx, step=rr.step, vehicle=rr.vehicle, margin=rr.margin, margin_bounds=rr.margin_bounds,
+                   margin_float=(float(rr.margin) if rr.margin is not None else
+                                 rr.margin_float if rr.margin_float is not None else float("nan")))
 
 
 def write_counterexample(cx: Counterexample, out_dir: str | Path, *, protocol: Protocol | None = None,
@@ -378,7 +441,9 @@ def write_counterexample(cx: Counterexample, out_dir: str | Path, *, protocol: P
         raise ValueError(f"not written: {checked.message}")
     cx = with_replay(cx, checked)
     checked.identical = True
-    checked.message = _hit_message(cx.property, cx.step, cx.vehicle, cx.margin)
+    meta = checked.trace.meta if checked.trace is not None and isinstance(checked.trace.meta, dict) else {}
+    checked.message = _hit_message(cx.property, cx.step, cx.vehicle, cx.margin, cx.margin_bounds,
+                                   meta.get("interval_from"))
     path = Path(out_dir) / cx.relative_path()
     created = not path.exists()
     write_json_atomic(path, cx.to_dict(checked))

@@ -79,7 +79,7 @@ class HVRule:
                                                    np.asarray(gap, float)), dtype=float),
                                np.broadcast_shapes(np.shape(u), np.shape(vL), np.shape(gap)))
 
-    def margin_exact(self, u: Fraction, vL: Fraction, gap: Fraction) -> Fraction:
+    def margin_exact(self, u: Any, vL: Any, gap: Any) -> Any:
         return to_fraction(self._ex(u, vL, gap))
 
     def bounds(self, v: Any) -> tuple[Any, Any]:

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..ball import Ball, certainly
 from ..certify.mpc import HorizonModel, MPCState, Objective, build_model
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
@@ -49,7 +50,7 @@ class _Distance:
     ex: Callable[..., Any]
 
     def __call__(self, v: Any, vL: Any) -> Any:
-        if isinstance(v, Fraction):
+        if isinstance(v, Fraction | Ball) or isinstance(vL, Ball):
             return to_fraction(self.ex(v, vL))
         return float(self.fn(float(v), float(vL)))
 
@@ -255,7 +256,8 @@ def _decide_hvs(idx: list[int], scenario: Scenario, rule: HVRule, policy: HVPoli
                         exact, params, h)
         cmd.append(clamp(v[i] + a * h, lo, hi))
     if exact:
-        ok = [rule.margin_exact(cmd[j], vL[j], gap[j]) >= 0 for j in range(len(idx))]
+        ok = [certainly(lambda: rule.margin_exact(cmd[j], vL[j], gap[j]) >= 0)  # noqa: B023
+              for j in range(len(idx))]
     else:
         ok = list(rule.margin(np.array(cmd, float), np.array(vL, float), np.array(gap, float)) >= -FLOAT_TOL)
     need = [j for j in range(len(idx)) if not ok[j] and not known[j]]
@@ -269,7 +271,7 @@ def _decide_hvs(idx: list[int], scenario: Scenario, rule: HVRule, policy: HVPoli
             u[i] = cmd[j]
         elif rule_up[j] is None:
             u[i] = lo
-            m = rule.margin_exact(Fraction(lo), vL[j], gap[j]) if exact else float(rule.margin(lo, vL[j], gap[j]))
+            m = rule.margin_exact(lo, vL[j], gap[j]) if exact else float(rule.margin(lo, vL[j], gap[j]))
             tracker.event("hv-rule", step, i, m, "no speed keeps the HV rule; braking maximally")
         else:
             u[i] = max(lo, min(cmd[j], rule_up[j]))
@@ -381,7 +383,8 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
             j = nb.leader[i]
             lo, hi = _bounds0(model, v[i])
             first = Fraction(res.first)
-            if lo <= first <= hi and model.first_move_margin_exact(first, v[j], x[j] - x[i]) >= 0:
+            if lo <= first <= hi and certainly(lambda: model.first_move_margin_exact(  # noqa: B023
+                    first, v[j], x[j] - x[i]) >= 0):  # noqa: B023
                 u[i] = first
                 status[i] = "optimal"
             else:

@@ -57,6 +57,7 @@ import scipy.sparse as sparse
 import sympy as sp
 
 from .. import claims
+from ..ball import certainly
 from ..certify.mpc import (
     RECHECK_TOL,
     SOLVER_TOL,
@@ -909,15 +910,19 @@ def pred_rows(pred: Callable[[np.ndarray], np.ndarray], grid: np.ndarray, active
 
 def largest_true_exact(pred: Callable[[Fraction], bool], lo: Fraction, hi: Fraction, *,
                        depth: int = EXACT_DEPTH) -> Fraction | None:
-    """The largest u found by exact bisection with pred(u) true (pred monotone); None if pred(lo) fails."""
+    """The largest u found by exact bisection with pred(u) true (pred monotone); None if pred(lo) fails.
+
+    With enclosures (``ball.Ball`` state), pred(lo) must be decided (``ball.Undecided`` propagates: the replay
+    cannot tell whether any move is allowed); elsewhere an undecided pred counts as false, so the answer
+    is always a u for which pred is known to hold."""
     if not pred(lo):
         return None
-    if pred(hi):
+    if certainly(lambda: pred(hi)):
         return hi
     a, b = lo, hi
     for _ in range(depth):
         mid = (a + b) / 2
-        if pred(mid):
+        if certainly(lambda: pred(mid)):  # noqa: B023 -- evaluated at once
             a = mid
         else:
             b = mid
@@ -961,7 +966,7 @@ def largest_first_move_exact(model: HorizonModel, v: Fraction, vL: Fraction, gap
     guess = largest_first_move(model, np.array([float(v)]), np.array([float(vL)]), np.array([float(gap)]))[0]
     if not np.isnan(guess):
         cand = hi if float(guess) >= float(hi) else max(lo, min(hi, Fraction(float(guess))))
-        if ok(cand):
+        if certainly(lambda: ok(cand)):
             return cand
     return largest_true_exact(ok, lo, hi)
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+from ..ball import Ball, Undecided, certainly, real, rmin
 from ..compile import exact_function, to_fraction
 from ..interpretations import Interpretation
 from ..params import Params
@@ -120,7 +121,7 @@ def condition_function(protocol: Protocol, interp: Interpretation, params: Param
 
 def _rhs(protocol: Protocol, interp: Interpretation, params: Params, cid: str, **args: Any) -> Fraction:
     fn, names = condition_function(protocol, interp, params, cid)
-    return to_fraction(fn(*[Fraction(args[n]) for n in names]))
+    return to_fraction(fn(*[real(args[n]) for n in names]))
 
 
 def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, view: LaneView,
@@ -134,9 +135,9 @@ def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, pa
     """
     interp = interp or Interpretation()
     sets = safety_sets(view, i)
-    X = [Fraction(x) for x in view.x]
-    V = [Fraction(s) for s in v]
-    T = Fraction(T)
+    X = [real(x) for x in view.x]
+    V = [real(s) for s in v]
+    T = real(T)
     out: list[ConditionResult] = []
     xi = X[i]
     j = cj_of(protocol, interp, params, X, V, i, sets.plus_i1)
@@ -153,9 +154,9 @@ def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, pa
     else:
         out.append(ConditionResult("iv.ii", True, None))
     ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in sets.minus_i]
-    out.append(ConditionResult("iv.iii", all(m >= 0 for m in ms), min(ms) if ms else None))
+    out.append(ConditionResult("iv.iii", all(m >= 0 for m in ms), rmin(ms) if ms else None))
     ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in sets.minus_h]
-    out.append(ConditionResult("iv.iv", all(m >= 0 for m in ms), min(ms) if ms else None))
+    out.append(ConditionResult("iv.iv", all(m >= 0 for m in ms), rmin(ms) if ms else None))
     return out
 
 
@@ -166,8 +167,8 @@ def cj_of(protocol: Protocol, interp: Interpretation, params: Params, X: Sequenc
     members = sorted(plus_i1)
     if not members:
         return None
-    return min(members, key=lambda c: (Fraction(X[c]) - Fraction(X[i])
-                                       + _rhs(protocol, interp, params, "iv.ii", v=Fraction(V[c])), c))
+    return min(members, key=lambda c: (real(X[c]) - real(X[i])
+                                       + _rhs(protocol, interp, params, "iv.ii", v=real(V[c])), c))
 
 
 # --- HV rule (multi-lane) -------------------------------------------------------------------
@@ -198,17 +199,17 @@ def hv_conditions(protocol: Protocol, interp: Interpretation | None, params: Par
     right-hand sides ``hv.i`` / ``hv.ii`` from the protocol); vacuous when c^j1 / c^i does not exist."""
     interp = interp or Interpretation()
     nb = hv_neighbours(x, beta, alpha_h, h)
-    X = [Fraction(z) for z in x]
+    X = [real(z) for z in x]
     out = []
     if nb.j1 is None:
         out.append(ConditionResult("hv.i", True, None))
     else:
-        m = X[nb.j1] - X[h] - _rhs(protocol, interp, params, "hv.i", v=Fraction(v[h]))
+        m = X[nb.j1] - X[h] - _rhs(protocol, interp, params, "hv.i", v=real(v[h]))
         out.append(ConditionResult("hv.i", m > 0, m))
     if nb.behind is None:
         out.append(ConditionResult("hv.ii", True, None))
     else:
-        m = X[h] - X[nb.behind] - _rhs(protocol, interp, params, "hv.ii", vF=Fraction(v[nb.behind]))
+        m = X[h] - X[nb.behind] - _rhs(protocol, interp, params, "hv.ii", vF=real(v[nb.behind]))
         out.append(ConditionResult("hv.ii", m > 0, m))
     return out
 
@@ -234,7 +235,7 @@ def lemma2_time(protocol: Protocol, interp: Interpretation | None, params: Param
     """T for condition (iv) per Lemma 2 at own speed *v* [m/s] (a_min per ``lane.a``)."""
     interp = interp or Interpretation()
     a = params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min
-    v = Fraction(v)
+    v = real(v)
     reading = interp.get("lemma2.sign")
     T = v / a if reading == "literal" else -v / a
     ds = _rhs(protocol, interp, params, "iv.ii", v=v)
@@ -243,7 +244,7 @@ def lemma2_time(protocol: Protocol, interp: Interpretation | None, params: Param
     hyp_width = d > 3 * W / math.sqrt(2)
     angle = d / float(params.h) if interp.get("lemma2.cos") == "literal" else (3 * W / d if d > 0 else 0.0)
     hyp16 = d * d * (1 - math.cos(angle)) > 3 * W * W
-    return LaneTime(T, reading, T < 0, ds, hyp_width, hyp16)
+    return LaneTime(T, reading, certainly(lambda: T < 0), ds, hyp_width, hyp16)
 
 
 # --- the independent monitor: lane-change starts checked from a trace -------------------------
@@ -257,7 +258,7 @@ class StartCheck:
     from_lane: int
     to_lane: int
     margins: dict[str, Any]
-    holds: bool
+    holds: bool | None
     T: Any = None
 
 
@@ -267,63 +268,78 @@ def audit_lane_changes(trace: Any, protocol: Protocol, params: Params,
     target lanes), with the safety-related sets recomputed pair by pair from their definitions (eqs. (9)-(13),
     not ``safety_sets``) and the protocol's right-hand sides. A start at step t is fsm[t-1] = wait and
     fsm[t] = processing; s(t-h) = fsm[t-1]; alpha = target lane while in wait/processing, else the lane;
-    an HV's turn light (on in wait/processing) reads as processing. Exact at the trace's values."""
+    an HV's turn light (on in wait/processing) reads as processing. Exact at the trace's values (enclosed
+    where the trace holds ``ball.Ball`` values; a start whose check cannot be decided there has
+    ``holds = None``)."""
     interp = interp or Interpretation()
-    specs = trace.scenario.vehicles
-    n = len(specs)
+    n = len(trace.scenario.vehicles)
     fsm = trace.fsm
     out: list[StartCheck] = []
     for t in range(1, len(trace.times)):
         for i in range(n):
             if not (fsm[t - 1][i] == "wait" and fsm[t][i] == "processing"):
                 continue
-            X = [Fraction(float(z)) if not isinstance(z, Fraction) else z for z in trace.x[t]]
-            V = [Fraction(float(z)) if not isinstance(z, Fraction) else z for z in trace.v[t]]
-            beta = [int(b) for b in trace.lane[t]]
-            prev = [str(s) for s in fsm[t - 1]]
-            alpha = [specs[k].target_lane if prev[k] in ("wait", "processing") and specs[k].target_lane is not None
-                     else beta[k] for k in range(n)]
-            seen = [("processing" if specs[k].cls == "hv" and prev[k] in ("wait", "processing") else prev[k])
-                    for k in range(n)]
-            if specs[i].cls == "hv":
-                margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i)
-                holds = all(m is None or m > 0 for m in margins.values())
-                out.append(StartCheck(t, i, "hv", beta[i], alpha[i], margins, holds))
-                continue
-            own = {beta[i], alpha[i]}
-            isiv = [s.cls == "iv" for s in specs]
-            i1 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and beta[j] in own and seen[j] == "free"]
-            i2 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and seen[j] in ("wait", "processing")
-                  and (alpha[j] in own or beta[j] in own)]
-            hp = [j for j in range(n) if j != i and not isiv[j] and X[i] <= X[j]]
-            mi = [k for k in range(n) if k != i and isiv[k] and X[i] >= X[k]
-                  and (beta[k] in own or (alpha[k] in own and seen[k] == "processing"))]
-            mh = [k for k in range(n) if k != i and not isiv[k] and X[i] >= X[k]]
-            T = lemma2_time(protocol, interp, params, V[i]).T
-            margins = {}
-            if i1:
-                j = min(i1, key=lambda c: (X[c] - X[i] + _rhs(protocol, interp, params, "iv.ii", v=V[c]), c))
-                margins["iv.i"] = X[j] - X[i] - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
-            else:
-                margins["iv.i"] = None
-            cand = i2 + hp
-            margins["iv.ii"] = (min(X[c] for c in cand) - X[i] - _rhs(protocol, interp, params, "iv.ii", v=V[i])
-                                if cand else None)
-            margins["iv.iii"] = (min(X[i] - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in mi)
-                                 if mi else None)
-            margins["iv.iv"] = (min(X[i] - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in mh)
-                                if mh else None)
-            holds = all(m is None or m >= 0 for m in margins.values())
-            out.append(StartCheck(t, i, "iv", beta[i], alpha[i], margins, holds, T))
+            try:
+                out.append(_check_start(trace, protocol, params, interp, t, i))
+            except Undecided:
+                out.append(StartCheck(t, i, trace.scenario.vehicles[i].cls, int(trace.lane[t][i]),
+                                      int(trace.lane[t][i]), {}, None))
     return out
 
 
-def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: list[Fraction], V: list[Fraction],
+def _check_start(trace: Any, protocol: Protocol, params: Params, interp: Interpretation, t: int,
+                 i: int) -> StartCheck:
+    specs = trace.scenario.vehicles
+    n = len(specs)
+    fsm = trace.fsm
+    X = [z if isinstance(z, Fraction | Ball) else Fraction(float(z)) for z in trace.x[t]]
+    V = [z if isinstance(z, Fraction | Ball) else Fraction(float(z)) for z in trace.v[t]]
+    beta = [int(b) for b in trace.lane[t]]
+    prev = [str(s) for s in fsm[t - 1]]
+    alpha = [specs[k].target_lane if prev[k] in ("wait", "processing") and specs[k].target_lane is not None
+             else beta[k] for k in range(n)]
+    seen = [("processing" if specs[k].cls == "hv" and prev[k] in ("wait", "processing") else prev[k])
+            for k in range(n)]
+    if specs[i].cls == "hv":
+        hv_margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i)
+        holds = all(m is None or m > 0 for m in hv_margins.values())
+        return StartCheck(t, i, "hv", beta[i], alpha[i], hv_margins, holds)
+    own = {beta[i], alpha[i]}
+    isiv = [s.cls == "iv" for s in specs]
+    i1 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and beta[j] in own and seen[j] == "free"]
+    i2 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and seen[j] in ("wait", "processing")
+          and (alpha[j] in own or beta[j] in own)]
+    hp = [j for j in range(n) if j != i and not isiv[j] and X[i] <= X[j]]
+    mi = [k for k in range(n) if k != i and isiv[k] and X[i] >= X[k]
+          and (beta[k] in own or (alpha[k] in own and seen[k] == "processing"))]
+    mh = [k for k in range(n) if k != i and not isiv[k] and X[i] >= X[k]]
+    T = lemma2_time(protocol, interp, params, V[i]).T
+    margins: dict[str, Any] = {}
+    if i1:
+        j = min(i1, key=lambda c: (X[c] - X[i] + _rhs(protocol, interp, params, "iv.ii", v=V[c]), c))
+        margins["iv.i"] = X[j] - X[i] - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
+    else:
+        margins["iv.i"] = None
+    cand = i2 + hp
+    margins["iv.ii"] = (rmin([X[c] for c in cand]) - X[i] - _rhs(protocol, interp, params, "iv.ii", v=V[i])
+                        if cand else None)
+    margins["iv.iii"] = (rmin([X[i] - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in mi])
+                         if mi else None)
+    margins["iv.iv"] = (rmin([X[i] - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in mh])
+                        if mh else None)
+    holds = all(m is None or m >= 0 for m in margins.values())
+    return StartCheck(t, i, "iv", beta[i], alpha[i], margins, holds, T)
+
+
+def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: list[Any], V: list[Any],
               beta: list[int], target: int, h: int) -> dict[str, Any]:
+    """The HV rule's (i) for c^j1 (the nearest vehicle ahead in the target lane) and (ii) for c^i (the nearest
+    one behind it there: argmax of x, as the rule defines it; ties by index as ``hv_neighbours``)."""
     ahead = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] >= X[h]]
     behind = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] <= X[h]]
-    m1 = (min(X[c] for c in ahead) - X[h] - _rhs(protocol, interp, params, "hv.i", v=V[h])) if ahead else None
-    m2 = (min(X[h] - X[c] - _rhs(protocol, interp, params, "hv.ii", vF=V[c]) for c in behind) if behind else None)
+    m1 = (rmin([X[c] for c in ahead]) - X[h] - _rhs(protocol, interp, params, "hv.i", v=V[h])) if ahead else None
+    ci = max(behind, key=lambda c: (X[c], -c)) if behind else None
+    m2 = None if ci is None else X[h] - X[ci] - _rhs(protocol, interp, params, "hv.ii", vF=V[ci])
     return {"hv.i": m1, "hv.ii": m2}
 
 

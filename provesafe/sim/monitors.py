@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..ball import Undecided
 from ..interpretations import Interpretation
 from ..params import Params
 from .api import Violation
@@ -42,7 +43,7 @@ class Tracker:
 
     def observe(self, prop: str, step: int, vehicle: int, margin: Any, violated: bool, detail: str = "") -> None:
         best = self.worst.get(prop)
-        if best is None or margin < best["margin"]:
+        if best is None or _below(margin, best["margin"]):
             self.worst[prop] = {"margin": margin, "step": step, "vehicle": vehicle}
         key = (prop, vehicle)
         if violated:
@@ -60,6 +61,14 @@ class Tracker:
     def summary(self) -> dict[str, dict[str, Any]]:
         return {k: {"margin": float(v["margin"]), "step": v["step"], "vehicle": v["vehicle"]}
                 for k, v in self.worst.items()}
+
+
+def _below(a: Any, b: Any) -> bool:
+    """a < b, by the floats when enclosures (``ball.Ball``) overlap: only the worst-margin summary uses it."""
+    try:
+        return bool(a < b)
+    except Undecided:
+        return float(a) < float(b)
 
 
 FLOAT_TOL = 1e-7

@@ -61,17 +61,20 @@ from typing import Any
 
 import numpy as np
 
+from ..ball import Ball, Undecided, precision, rmax, rmin
+from ..ball import cos as bcos
+from ..ball import sin as bsin
 from ..certify.mpc import HorizonModel, Objective, build_model
-from ..compile import numpy_function
+from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
-from ..kinematics import UnicycleState, step_unicycle
+from ..kinematics import UnicycleState, step_unicycle, step_unicycle_enclosed
 from ..params import Params
 from ..protocol import Protocol, Rule
 from .api import Scenario, Trace
 from .controllers import IVMove, MoveContext, clamp, fallback_speed
 from .drivers import HVPolicy, HVRule, hv_rule
 from .engine import DEFAULT_ALPHA, DEFAULT_SPACING, _decide_ivs, _Distance, _distance, _hv_command, shared_solver
-from .fastmpc import FastMPC, largest_first_move, largest_true
+from .fastmpc import FastMPC, largest_first_move, largest_true, largest_true_exact
 from .lanechange import (
     LaneView,
     SafetySets,
@@ -137,6 +140,15 @@ class _FixedObstacle:
     def largest(self, lo: float, hi: float, gap: float) -> float:
         g = np.array([[gap]])
         return float(largest_true(lambda u: self.margin(u, g) >= -FLOAT_TOL, np.array([lo]), np.array([hi]))[0])
+
+    def margin_exact(self, ds_exact: Callable[[Any], Any], a: Fraction, h: Fraction, u: Fraction, gap: Any) -> Any:
+        """``margin`` for one first move u, exactly (an enclosure when *gap* is a ``ball.Ball``) [m]."""
+        out, cum = [], Fraction(0)
+        for k in range(self.N):
+            plan = max(Fraction(0), u + k * a * h)
+            cum += plan * h
+            out.append(gap - cum - ds_exact(plan))
+        return rmin(out)
 
 
 def same_row(protocol: Protocol, key: str) -> str:
@@ -231,7 +243,12 @@ class _Run:
         self.dist_j = _distance(self.model_j)
         ds_expr = protocol.condition_rhs("iv.ii", interp).xreplace(params.subs("iv"))
         self.ds_np = numpy_function(ds_expr, ["v"])
+        ds_ex = exact_function(ds_expr, ["v"])
+        self.dist_l: Callable[[Any], Any] = lambda w: to_fraction(ds_ex(w))
         self.fixed = _FixedObstacle(self.ds_np, self.lane_a, float(self.h), self.N)
+        self.lane_a_exact = params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min
+        self.interval_from: int | None = None  # exact mode: the first step whose state holds an enclosure
+        self.undecided: str | None = None  # exact mode: why the replay stopped early
         self.models: dict[str, HorizonModel] = {}
         self.dists: dict[str, _Distance] = {}
         self.hv_rules: dict[str, HVRule] = {k: hv_rule(protocol, interp, params, k)
@@ -361,9 +378,6 @@ class _Run:
             if j1 is not None and j1 not in followed:
                 followed.append(j1)
         self.keys_used[i].add(key)
-        if self.exact and self.fsm[i] == "processing":
-            self._inexact(step, u, i)
-            return
         if not followed:
             a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
             if a is None:
@@ -382,10 +396,12 @@ class _Run:
                 r = rule.max_speed(np.array([self.vu[i]]), np.array([self.vx[j]]), np.array([gap]))[0]
                 ups.append(None if np.isnan(r) else float(r))
             d = self.hv_dist[key](self.vu[i], self.vx[j])
-            if worst is None or gap - d < worst[0]:
+            if worst is None or float(gap - d) < float(worst[0]):  # which one the policy sees (float order)
                 worst = (gap - d, d, j)
         assert worst is not None
-        drow[i], mrow[i] = worst[1], worst[0]
+        drow[i] = worst[1]
+        mrow[i] = rmin([self.x[j] - self.x[i] - self.hv_dist[key](self.vu[i], self.vx[j]) for j in followed]) \
+            if self.exact else worst[0]
         jb = worst[2]
         rule_up = None if any(r is None for r in ups) else min(ups)  # type: ignore[type-var]
         a = _hv_command(self.sc, self.hv_policy, i, step, self.vu[i], self.vx[jb], self.x[jb] - self.x[i], lo, hi,
@@ -397,17 +413,10 @@ class _Run:
         else:
             u[i] = max(lo, min(cmd, rule_up))
 
-    def _inexact(self, step: int, u: list[Any], i: int) -> None:
-        """Exact mode: vehicle *i* is in processing and would move by the unicycle step: the exact run ends
-        at this step (its state and monitors are still recorded)."""
-        self.stop_at = step if self.stop_at is None else min(self.stop_at, step)
-        u[i] = self.vu[i]
-
     def decide_processing(self, step: int, i: int, u: list[Any], status: list[str], drow: list[float],
                           mrow: list[float]) -> None:
         if self.exact:
-            self._inexact(step, u, i)
-            status[i] = "exact-stop"
+            self.decide_processing_exact(step, i, u, status, drow, mrow)
             return
         ch = self.changes[i]
         v = self.vu[i]
@@ -420,10 +429,7 @@ class _Run:
             own = {self.beta[i], self.alpha[i]}
             cand |= {c for c in range(self.n) if c != i and self.cls[c] == "iv" and self.fsm[c] == "processing"
                      and X[i] <= X[c] and (self.alpha[c] in own or self.beta[c] in own)}
-        now_h = frozenset(c for c in range(self.n) if self.cls[c] == "hv" and X[i] <= X[c])
-        if now_h != ch.plus_h_now:
-            self.records[ch.record]["plus_h_changed"] = True
-        l_ = min(cand, key=lambda c: (X[c], c)) if cand else None
+        l_ = self.cl_of(i, ch, cand)
         upper, margins = hi, []
         if lo > hi:
             upper = math.nan
@@ -470,6 +476,94 @@ class _Run:
             desired = float(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
             u[i], status[i] = clamp(desired, lo, upper), "mpc15"
 
+    def candidates(self, i: int, ch: _LaneChange) -> set[int]:
+        """MPC (15)'s candidates for c^l: the frozen C+_I2 and C+_H (and, ``cstar=intended``, IVs ahead in
+        processing towards the own lanes)."""
+        X = self.x
+        cand = set(ch.sets.plus_i2) | set(ch.sets.plus_h)
+        if self.interp.get("cstar") == "intended":
+            own = {self.beta[i], self.alpha[i]}
+            cand |= {c for c in range(self.n) if c != i and self.cls[c] == "iv" and self.fsm[c] == "processing"
+                     and X[i] <= X[c] and (self.alpha[c] in own or self.beta[c] in own)}
+        return cand
+
+    def cl_of(self, i: int, ch: _LaneChange, cand: set[int]) -> int | None:
+        """c^l: the candidate with the smallest x; records whether C+_H has changed since the start."""
+        X = self.x
+        now_h = frozenset(c for c in range(self.n) if self.cls[c] == "hv" and X[i] <= X[c])
+        if now_h != ch.plus_h_now:
+            self.records[ch.record]["plus_h_changed"] = True
+        return min(cand, key=lambda c: (X[c], c)) if cand else None
+
+    def decide_processing_exact(self, step: int, i: int, u: list[Any], status: list[str], drow: list[Any],
+                                mrow: list[Any]) -> None:
+        """``decide_processing`` in exact arithmetic: the first move is an exact rational whose feasibility
+        for c^j (MPC (5) margins, D0 with the lane-change a_min) and c^l (the fixed-obstacle margins) is
+        decided for every point of the enclosures (``ball.Undecided`` stops the replay otherwise); the upper
+        end u* is the largest such move found by exact bisection (``largest_true_exact``)."""
+        ch = self.changes[i]
+        v = self.vu[i]
+        m = self.model_j
+        lo, hi = m.bounds0(v)
+        X, V = self.x, self.vx
+        j = cj_of(self.protocol, self.interp, self.params, X, V, i, ch.sets.plus_i1)
+        l_ = self.cl_of(i, ch, self.candidates(i, ch))
+        h, a = self.h, self.lane_a_exact
+
+        def ds(w: Any) -> Any:
+            return self.dist_l(w)
+
+        feasible = lo <= hi
+        preds = []
+        margins: list[tuple[Any, Any]] = []
+        if j is not None:
+            gap_j, vj = X[j] - X[i], V[j]
+            preds.append(lambda w: m.first_move_margin_exact(w, vj, gap_j) >= 0)
+            d = self.dist_j(V[i], V[j])
+            margins.append((gap_j - d, d))
+        if l_ is not None:
+            gap_l = X[l_] - X[i]
+            preds.append(lambda w: self.fixed.margin_exact(ds, a, h, w, gap_l) >= 0)
+            d = self.dist_l(V[i])
+            margins.append((gap_l - d, d))
+        if margins:
+            mrow[i] = rmin([mm[0] for mm in margins])
+            drow[i] = min(margins, key=lambda mm: float(mm[0]))[1]
+        self.keys_used[i].add("lane.mpc15")
+        upper: Any = hi
+        if feasible:
+            for pred in preds:
+                top = largest_true_exact(pred, lo, upper)
+                if top is None:
+                    feasible = False
+                    break
+                upper = top
+        if not feasible:
+            u[i] = fallback_speed(self.fallback, v, m, self.params.iv.a_min)
+            status[i] = f"infeasible:{self.fallback}"
+            self.counts["infeasible"] += 1
+            self.tracker.event("mpc-infeasible", step, i, mrow[i] if margins else Fraction(-1),
+                               f"MPC (15) infeasible (c^j={j}, c^l={l_}); {self.fallback}")
+            return
+        choice = self.sc.iv_choice
+        if self.iv_move is not None:
+            ref = j if j is not None else l_
+            ctx = MoveContext(step, i, "lane.mpc15", v, None if ref is None else V[ref],
+                              None if ref is None else X[ref] - X[i], lo, upper, True)
+            raw = Fraction(self.iv_move(ctx))
+            u[i] = clamp(raw, lo, upper)
+            if u[i] != raw:
+                self.counts["callback_clamped"] += 1
+            status[i] = "callback"
+        elif choice in ("brake", "min-feasible"):
+            u[i], status[i] = lo, choice
+        elif choice == "max-feasible":
+            u[i], status[i] = upper, choice
+        else:
+            spec = self.sc.vehicles[i]
+            desired = Fraction(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
+            u[i], status[i] = clamp(desired, lo, upper), "mpc15"
+
     # -- 6. monitors -----------------------------------------------------------------------------
     def occupied(self, i: int) -> set[int]:
         half = CAR_WIDTH_EXACT / 2 if self.exact else CAR_WIDTH / 2
@@ -495,14 +589,15 @@ class _Run:
                 shared = bool(occ[i] & occ[j])
                 dx = self.x[j] - self.x[i]
                 if shared:
-                    gapm[i] = min(gapm[i], dx - d_min)
+                    gapm[i] = rmin(gapm[i], dx - d_min)
                 if reading == "length":
-                    col[i] = min(col[i], _separation_exact(self, i, j, L) if self.exact else _separation(self, i, j, L))
+                    sep = _separation_exact(self, i, j, L) if self.exact else _separation(self, i, j, L)
+                    col[i] = rmin(col[i], sep)
                 elif shared:
-                    col[i] = min(col[i], dx - thr)
+                    col[i] = rmin(col[i], dx - thr)
                 if shared and prev_x is not None and prev_occ is not None and occ[i] & occ[j] & prev_occ[i] & \
                         prev_occ[j] and (prev_x[j] - prev_x[i]) * dx < 0:
-                    col[i] = min(col[i], -abs(dx))  # passed through each other in a shared lane
+                    col[i] = rmin(col[i], -abs(dx))  # passed through each other in a shared lane
         for i in range(n):
             if col[i] < math.inf:
                 bad = col[i] < 0 if self.strict else col[i] <= 0
@@ -520,12 +615,21 @@ class _Run:
         for i in range(self.n):
             ui = u[i] if self.exact else float(u[i])
             if self.fsm[i] == "processing":
-                omega = steering_rate(self.y[i], self.theta[i], self.target_y(i), h)
-                s = step_unicycle(UnicycleState(self.x[i], self.y[i], self.theta[i]), ui, omega, h)
-                self.vx[i] = (float(s.x) - self.x[i]) / h
-                self.x[i], self.y[i], self.theta[i] = float(s.x), float(s.y), float(s.theta)
+                omega = steering_rate(float(self.y[i]), float(self.theta[i]), float(self.target_y(i)), float(h))
+                if self.exact:
+                    # the turn rate is our steering profile's choice, applied as the exact rational of its float
+                    s = step_unicycle_enclosed(UnicycleState(self.x[i], self.y[i], self.theta[i]), ui,
+                                               Fraction(omega), h)
+                    self.vx[i] = (s.x - self.x[i]) / h
+                    self.x[i], self.y[i], self.theta[i] = s.x, s.y, s.theta
+                    if self.interval_from is None and any(isinstance(z, Ball) for z in (s.x, s.y, s.theta)):
+                        self.interval_from = step + 1
+                else:
+                    s = step_unicycle(UnicycleState(self.x[i], self.y[i], self.theta[i]), ui, omega, h)
+                    self.vx[i] = (float(s.x) - self.x[i]) / h
+                    self.x[i], self.y[i], self.theta[i] = float(s.x), float(s.y), float(s.theta)
                 if abs(self.y[i] - self.target_y(i)) < Y_TOL and abs(self.theta[i]) < THETA_TOL:
-                    self.y[i], self.theta[i] = self.target_y(i), 0.0
+                    self.y[i], self.theta[i] = self.target_y(i), self.num(0)
                     self.beta[i] = self.alpha[i]
                     self.fsm[i] = "free"  # from the next slot on
                     self.done[i] = True
@@ -542,32 +646,65 @@ class _Run:
             self.vu[i] = ui
 
     def go(self) -> Trace:
+        if not self.exact:
+            return self._go()
+        with precision():
+            return self._go()
+
+    def _go(self) -> Trace:
         t0 = time.perf_counter()
         sc, n = self.sc, self.n
-        X, V, Y, TH, LN, FSM, D, M, ST = [], [], [], [], [], [], [], [], []
+        X: list[list[Any]] = []
+        V: list[list[Any]] = []
+        Y: list[list[Any]] = []
+        TH: list[list[Any]] = []
+        LN: list[list[int]] = []
+        FSM: list[list[str]] = []
+        D: list[list[Any]] = []
+        M: list[list[Any]] = []
+        ST: list[list[str]] = []
         prev_x: list[float] | None = None
         prev_occ: list[set[int]] | None = None
+        arrays = (X, V, Y, TH, LN, FSM, D, M, ST)
         for step in range(sc.steps + 1):
-            if step < sc.steps:
-                self.transitions(step)
-            X.append(list(self.x))
-            V.append(list(self.vx))
-            Y.append(list(self.y))
-            TH.append(list(self.theta))
-            LN.append(list(self.beta))
-            FSM.append(list(self.fsm))
-            status = [""] * n
-            drow, mrow = [math.nan] * n, [math.nan] * n
-            u = self.decide(step, status, drow, mrow) if step < sc.steps else None
-            D.append(drow)
-            M.append(mrow)
-            ST.append(status)
-            occ = self.monitors(step, mrow, prev_x, prev_occ)
+            marks = (len(self.tracker.violations), len(self.records))
+            try:
+                if step < sc.steps:
+                    self.transitions(step)
+                X.append(list(self.x))
+                V.append(list(self.vx))
+                Y.append(list(self.y))
+                TH.append(list(self.theta))
+                LN.append(list(self.beta))
+                FSM.append(list(self.fsm))
+                status = [""] * n
+                drow, mrow = [math.nan] * n, [math.nan] * n
+                u = self.decide(step, status, drow, mrow) if step < sc.steps else None
+                D.append(drow)
+                M.append(mrow)
+                ST.append(status)
+                occ = self.monitors(step, mrow, prev_x, prev_occ)
+            except Undecided as exc:
+                if not self.exact:
+                    raise
+                # this step cannot be decided on the enclosures: the replay covers steps 0..step-1
+                for arr in arrays:
+                    del arr[step:]
+                del self.tracker.violations[marks[0]:]
+                del self.records[marks[1]:]
+                self.stop_at, self.undecided = step - 1, f"step {step}: {exc}"
+                break
             prev_x, prev_occ = list(self.x), occ
-            if u is None or self.stop_at is not None:
+            if u is None:
                 break
             # the fsm change of a completed lane change takes effect in the next slot
-            self.move(step, u)
+            try:
+                self.move(step, u)
+            except Undecided as exc:
+                if not self.exact:
+                    raise
+                self.stop_at, self.undecided = step, f"step {step} (motion): {exc}"
+                break
             self.fsm_prev = list(self.fsm)
         rows = len(X)
         dt: Any = object if self.exact else float
@@ -580,8 +717,8 @@ class _Run:
                       violations=self.tracker.violations, exact=self.exact)
         audit = audit_lane_changes(trace, self.protocol, self.params, self.interp)
         for chk in audit:
-            if not chk.holds:
-                worst = min(float(m) for m in chk.margins.values() if m is not None)
+            if chk.holds is False:
+                worst = rmin([m for m in chk.margins.values() if m is not None])  # exact (or enclosed)
                 self.tracker.event("lane-change", chk.step, chk.vehicle, worst,
                                    f"lane change {chk.from_lane}->{chk.to_lane} started while "
                                    + ", ".join(k for k, m in chk.margins.items() if m is not None and
@@ -601,6 +738,9 @@ class _Run:
             "lemma2_reading": self.interp.get("lemma2.sign"), "velocity_in_trace": "speed along x (dx/h)",
             "exact": self.exact, "exact_until": (self.stop_at if self.stop_at is not None else sc.steps)
             if self.exact else None,
+            "interval_from": self.interval_from, "undecided": self.undecided,
+            "arithmetic": None if not self.exact else ("exact" if self.interval_from is None else
+                                                       "exact rationals, ball enclosures from interval_from"),
         }
         return trace
 
@@ -612,12 +752,22 @@ class _Leaders:
     leader: tuple[int | None, ...]
 
 
-def _separation_exact(run: _Run, i: int, j: int, L: Fraction) -> Fraction:
-    """``_separation`` for two footprints with heading 0 (exact mode: no vehicle has turned), exactly:
-    the larger of the gaps along x and along y of the two axis-aligned L x CAR_WIDTH rectangles [m]."""
-    dx = abs(run.x[i] - run.x[j])
-    dy = abs(run.y[i] - run.y[j])
-    return max(dx - L, dy - CAR_WIDTH_EXACT)  # type: ignore[no-any-return]
+def _separation_exact(run: _Run, i: int, j: int, L: Fraction) -> Any:
+    """``_separation`` in exact arithmetic: exact rationals while both headings are 0 (then it is the larger of
+    the gaps along x and along y of the two axis-aligned rectangles), enclosures once a heading has turned [m].
+    The axes are (cos, sin) pairs of the headings, unit vectors in exact arithmetic."""
+    half_l, half_w = L / 2, CAR_WIDTH_EXACT / 2
+    frames: list[Any] = []
+    for k in (i, j):
+        c, s = bcos(run.theta[k]), bsin(run.theta[k])
+        frames.append(((run.x[k] - half_l * c, run.y[k] - half_l * s), ((c, s), (-s, c))))
+    (ci, ai), (cj, aj) = frames
+    seps = []
+    for ax in (*ai, *aj):
+        ri = abs(ai[0][0] * ax[0] + ai[0][1] * ax[1]) * half_l + abs(ai[1][0] * ax[0] + ai[1][1] * ax[1]) * half_w
+        rj = abs(aj[0][0] * ax[0] + aj[0][1] * ax[1]) * half_l + abs(aj[1][0] * ax[0] + aj[1][1] * ax[1]) * half_w
+        seps.append(abs((ci[0] - cj[0]) * ax[0] + (ci[1] - cj[1]) * ax[1]) - ri - rj)
+    return rmax(seps)
 
 
 def _corners(x: float, y: float, th: float, L: float) -> tuple[np.ndarray, np.ndarray]:

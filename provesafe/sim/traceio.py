@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..ball import Ball
 from ..params import fstr
 from ..verdict import write_atomic
 from .api import Scenario, Segment, Trace, VehicleSpec, Violation
@@ -25,6 +26,8 @@ SCHEMA = "provesafe.trace/1"
 def _num(x: Any) -> Any:
     if isinstance(x, Fraction):
         return fstr(x)
+    if isinstance(x, Ball):
+        return x.text()  # "lower..upper": an enclosure of the exact replay
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
     return x
@@ -88,6 +91,8 @@ def _parse(text: str, exact: bool, name: str) -> Any:
         return text
     if text == "":
         return None
+    if exact and ".." in text:
+        return Ball.parse(text)
     return Fraction(text) if exact else float(text)
 
 
@@ -105,7 +110,7 @@ def load_trace(path: str | Path) -> Trace:
                 fields[name] = np.array([_parse(str(t), exact, name) for t in txt.reshape(-1)],
                                         dtype=object).reshape(txt.shape)
     viol = [Violation(v["property"], v["step"], v["vehicle"],
-                      Fraction(v["margin"]) if exact else float(v["margin"]), v["detail"])
+                      _parse(v["margin"], exact, "margin"), v["detail"])
             for v in header["violations"]]
     return Trace(scenario=scenario_from_dict(header["scenario"]), violations=viol, exact=exact,
                  meta=header["meta"], **fields)

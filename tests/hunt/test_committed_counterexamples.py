@@ -39,4 +39,12 @@ def test_counterexample_reproduces(name: str) -> None:
     rr = replay(cx, source=name)
     assert rr.protocol_matches, rr.message
     assert rr.reproduces, rr.message
-    assert (cx.step, cx.vehicle, cx.margin) == (rr.step, rr.vehicle, rr.margin)
+    assert (cx.step, cx.vehicle, cx.margin, cx.margin_bounds) == (rr.step, rr.vehicle, rr.margin, rr.margin_bounds)
+    assert rr.identical
+    if cx.margin_bounds is not None:  # confirmed by interval arithmetic: the upper bound is a violation
+        assert cx.margin is None and cx.margin_bounds[1] < 0
+
+
+def test_an_interval_confirmed_counterexample_is_committed() -> None:
+    """At least one committed file is confirmed by interval arithmetic (after a lane change starts turning)."""
+    assert any(load_counterexample(ROOT / n).margin_bounds is not None for n in FILES)

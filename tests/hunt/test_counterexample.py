@@ -88,6 +88,10 @@ def _good() -> dict:
     (lambda d: d["params"]["iv"].__setitem__("a_min", "3"), "params.iv.a_min"),
     (lambda d: d["interpretation"]["choices"].__setitem__("lead.clip", "maybe"), "interpretation.lead.clip"),
     (lambda d: d["violation"].__setitem__("step", -1), "violation.step"),
+    (lambda d: d["violation"].__setitem__("margin_bounds", ["-1"]), "violation.margin_bounds"),
+    (lambda d: d["violation"].__setitem__("margin_bounds", [-0.5, "0"]), "violation.margin_bounds[0]"),
+    (lambda d: d["violation"].__setitem__("margin_bounds", ["0", "-1"]), "violation.margin_bounds"),
+    (lambda d: d["violation"].__setitem__("arithmetic", "interval"), "violation.arithmetic"),
     (lambda d: d.__setitem__("hash", "000000000000"), "hash"),
     (lambda d: d.__setitem__("extra", 1), "extra"),
 ])

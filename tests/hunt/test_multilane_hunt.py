@@ -44,12 +44,13 @@ def test_multilane_kinds_draw_valid_worlds() -> None:
         assert movers and all(abs(v.target_lane - v.lane) == 1 for v in movers)  # type: ignore[operator]
 
 
-def test_violation_after_the_exact_prefix_is_not_confirmed() -> None:
-    """A property the exact prefix does not show is not confirmed; the message says where exactness ends."""
+def test_no_violation_when_the_exact_replay_shows_none() -> None:
+    """A lone IV changing lanes and braking to rest violates nothing in the exact replay (whole run covered)."""
     sc = Scenario("ml", (VehicleSpec("iv", F(0), F(10), 0, 1, 0),), 30, iv_choice="brake")
     rr = check_exact(LMK, PAPER, Interpretation(), sc, "collision")
     assert not rr.reproduces
-    assert "steps 0..1" in rr.message and "not rational" in rr.message
+    assert rr.trace is not None and 30 == rr.trace.meta["exact_until"]
+    assert "the exact replay shows no 'collision' violation" == rr.message
 
 
 def test_float_only_failure_is_not_written(tmp_path: Path) -> None:

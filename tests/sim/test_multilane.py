@@ -9,6 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from provesafe.ball import Ball
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
 from provesafe.protocols import get_protocol
@@ -86,33 +87,57 @@ def test_adversarial_hv_policy_is_called_and_kept_inside_its_rule():
     assert "collision" not in {v.property for v in trace.violations}
 
 
-def test_exact_prefix_stops_where_a_lane_change_moves():
-    """The exact replay runs in Fractions up to the slot a processing vehicle would move, then ends there."""
+def test_exact_replay_encloses_the_turning_pose():
+    """The exact replay stays in Fractions until a processing vehicle turns, then carries its pose as balls."""
     sc = world(("iv", F(0), F(10), 0, 1, 0), steps=20)
     exact = run(sc, PROTOCOL, PARAMS, exact=True)
+    flt = run(sc, PROTOCOL, PARAMS)
     assert exact.exact
-    assert 1 == exact.meta["exact_until"]
-    assert 2 == len(exact.x)
-    assert ["wait", "processing"] == [str(s) for s in exact.fsm[:, 0]]
-    assert all(isinstance(x, F) for x in exact.x[:, 0])
+    assert 20 == exact.meta["exact_until"]
+    assert 2 == exact.meta["interval_from"]
+    assert exact.meta["undecided"] is None
+    assert 21 == len(exact.x)
+    assert ["wait", "processing"] == [str(s) for s in exact.fsm[:2, 0]]
+    assert all(isinstance(x, F) for x in exact.x[:2, 0])
+    assert all(isinstance(x, Ball) for x in exact.x[2:, 0])
+    assert all(isinstance(t, F) for t in exact.theta[:, 0])  # a rational turn rate keeps theta rational
+    for k in range(21):
+        x, y = exact.x[k, 0], exact.y[k, 0]
+        if isinstance(x, Ball):
+            assert x.lower <= F(float(flt.x[k, 0])) + F(1, 10**9) and F(float(flt.x[k, 0])) - F(1, 10**9) <= x.upper
+            assert x.width < 1e-60 and y.width < 1e-60
 
 
-def test_exact_prefix_agrees_with_the_float_run():
-    """Up to exact_until, the exact run's positions and violations are the float run's (to 1e-9 m)."""
+def test_exact_replay_agrees_with_the_float_run():
+    """The exact replay's positions and violations are the float run's (to 1e-9 m), over the whole run."""
     sc = world(("hv", F(20), F(10), 0, 1, 3), ("iv", F(21, 2), F(10), 1), ("iv", F(0), F(12), 1),
                ("iv", F(40), F(10), 1), steps=60, iv_choice="max-feasible",
                leader={1: (Segment(F(-8), 30),)})
     flt = run(sc, PROTOCOL, PARAMS)
     exact = run(sc, PROTOCOL, PARAMS, exact=True)
-    k = exact.meta["exact_until"]
-    assert 0 < k < sc.steps
-    diff = np.abs(np.asarray(flt.x[:k + 1], float) - np.asarray(exact.x, float)).max()
+    assert sc.steps == exact.meta["exact_until"]
+    assert exact.meta["interval_from"] is not None
+    diff = np.abs(np.asarray(flt.x, float) - np.asarray(exact.x, float)).max()
     assert diff <= 1e-9
-    float_props = sorted({(v.property, v.step, v.vehicle) for v in flt.violations if v.step <= k})
-    exact_props = sorted({(v.property, v.step, v.vehicle) for v in exact.violations if v.step <= k})
+    float_props = sorted({(v.property, v.step, v.vehicle) for v in flt.violations})
+    exact_props = sorted({(v.property, v.step, v.vehicle) for v in exact.violations})
     assert float_props == exact_props
     assert "mpc-infeasible" in {p for p, _, _ in exact_props}
-    assert all(isinstance(v.margin, F) for v in exact.violations)
+    assert all(isinstance(v.margin, F | Ball) for v in exact.violations)
+
+
+def test_hv_audit_checks_the_nearest_vehicle_behind():
+    """The lane-change audit checks an HV's (ii) against c^i, the nearest vehicle behind in the target lane,
+    as the rule defines it: a fast vehicle further back (which would fail (ii)) is not c^i."""
+    from provesafe.sim.lanechange import _audit_hv, _rhs
+
+    X = [F(100), F(80), F(0)]  # the HV, c^i 20 m behind at 10 m/s, a vehicle 100 m behind at 42 m/s
+    V = [F(10), F(10), F(42)]
+    m = _audit_hv(PROTOCOL, Interpretation(), PARAMS, X, V, [0, 1, 1], 1, 0)
+    near = F(20) - _rhs(PROTOCOL, Interpretation(), PARAMS, "hv.ii", vF=F(10))
+    far = F(100) - _rhs(PROTOCOL, Interpretation(), PARAMS, "hv.ii", vF=F(42))
+    assert far < 0 < near
+    assert near == m["hv.ii"]
 
 
 def test_lemma2_literal_time_is_negative():
