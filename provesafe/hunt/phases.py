@@ -21,7 +21,7 @@ corner examples (``ScenarioSpace.corners``: hypothesis boundary, hardest admissi
 largest feasible MPC move), screened in order, at most half the example budget; generate: Hypothesis draws
 scenarios; target: ``hypothesis.target()`` climbs towards the smallest margin; shrink: a failing
 scenario is shrunk and cut after its first violation; exact-check: it is replayed in Fraction
-arithmetic (multi-lane: the exact prefix, up to the first unicycle step); write:
+arithmetic (multi-lane: a turning vehicle's pose as ball enclosures, i.e. interval arithmetic); write:
 the confirmed counterexample is written (unless already stored)."""
 
 

@@ -22,8 +22,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--short", action="store_true", help="the shortened CI form")
     p.add_argument("--out", metavar="DIR", help="write the trace(s) (.npz) into DIR")
     p.add_argument("--exact", action="store_true",
-                   help="run in exact rationals (single lane: the whole run; multi-lane: up to the "
-                   "first lane-change motion, recorded as exact_until)")
+                   help="run in exact rationals (multi-lane: a turning vehicle's pose as rigorous interval "
+                   "enclosures; the replay covers steps 0..exact_until)")
     p.set_defaults(func=run)
 
 

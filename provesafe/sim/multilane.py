@@ -6,9 +6,8 @@ wait and processing). A request (``VehicleSpec.target_lane``, ``request_at``; th
 adjacent lane) puts the vehicle in state wait at slot ``request_at``; s(t-h) is the state during the
 previous slot (every vehicle is free before slot 0), so wait -> processing happens at t >= request_at + 1.
 
-Per slot t, in this order (floats; ``exact=True`` runs the same loop in Fractions up to the first slot in
-which a vehicle in processing would move: the unicycle's trigonometric values are not rational, see
-``run_multilane``):
+Per slot t, in this order (floats; ``exact=True`` runs the same loop in Fractions, with the pose of a turning
+vehicle as rigorous ball enclosures, see ``run_multilane``):
 
 1. **Transitions.** free -> wait on request. An IV in wait moves to processing iff the lane-change
    protocol (i)-(iv) holds (``lanechange.lane_change_conditions``; T of (iv) from ``lemma2_time`` per
@@ -94,7 +93,7 @@ THETA_MAX = math.pi / 8
 CAR_WIDTH = 1.8
 """Vehicle width [m] for footprints and lane occupancy."""
 CAR_WIDTH_EXACT = Fraction(9, 5)
-"""CAR_WIDTH as an exact rational (the exact-prefix replay)."""
+"""CAR_WIDTH as an exact rational (the exact replay)."""
 Y_SCALE = 1.5
 TAU = 0.15
 OMEGA_MAX = 0.6
@@ -192,13 +191,18 @@ def run_multilane(scenario: Scenario, protocol: Protocol, params: Params, interp
                   solver: FastMPC | None = None, reference: bool = False) -> Trace:
     """Run a multi-lane scenario (module docstring).
 
-    exact: the EXACT PREFIX replay. Everything runs in ``fractions.Fraction`` (positions, speeds, IV and HV
-    decisions, FSM transitions with the lane-change conditions, monitors, the lane-change audit) up to the
-    first slot in which a vehicle in state processing would move: its unicycle step (eq. (1)) has
-    trigonometric, non-rational values, so the run stops there. The trace then ends at that step (its
-    state, transitions and monitors included; the processing vehicle's lane-change start is checked
-    exactly) and ``meta['exact_until']`` is the last step covered (``scenario.steps`` when no vehicle
-    changes lanes). A violation after ``exact_until`` is not confirmed by this replay."""
+    exact: the EXACT replay. Everything runs in ``fractions.Fraction`` (positions, speeds, IV and HV
+    decisions, FSM transitions with the lane-change conditions, monitors, the lane-change audit). A vehicle
+    in processing moves by the unicycle step (eq. (1)), whose trigonometric values are not rational: its
+    turn rate is the steering profile's float value taken as an exact rational (so theta stays rational),
+    and its x, y (and its speed along x, and every gap or margin computed from them) become
+    ``ball.Ball`` enclosures, outward rounded at ``ball.PREC_BITS`` bits (widths ~1e-70 m after a lane
+    change). Decisions stay exact rationals: a first move is applied only if its feasibility is decided for
+    every point of the balls (``largest_true_exact`` treats an undecided interior test as false), and every
+    branch (sets, transitions, monitors) must be decided; when one is not (``ball.Undecided``), the replay
+    stops: ``meta['exact_until']`` is the last step fully covered and ``meta['undecided']`` says why.
+    ``meta['interval_from']`` is the first step whose state holds a ball (None: all exact rationals). A
+    violation whose margin is a ball was decided on the balls: it holds for the exact real-number run."""
     _validate_multilane(scenario)
     return _Run(scenario, protocol, params, interpretation or Interpretation(), iv_move, hv_policy,
                 solver or shared_solver(), reference, exact).go()

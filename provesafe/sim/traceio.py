@@ -93,6 +93,8 @@ def _parse(text: str, exact: bool, name: str) -> Any:
         return None
     if exact and ".." in text:
         return Ball.parse(text)
+    if exact and text in ("nan", "inf", "-inf"):
+        return float(text)  # "no value" markers (e.g. the margin of a vehicle with no leader)
     return Fraction(text) if exact else float(text)
 
 

@@ -213,3 +213,16 @@ def test_trace_roundtrip_multilane(tmp_path):
     assert np.array_equal(trace.y, back.y)
     assert list(trace.fsm.reshape(-1)) == list(back.fsm.reshape(-1))
     assert trace.meta["lane_changes"][0]["start_step"] == back.meta["lane_changes"][0]["start_step"]
+
+
+def test_exact_trace_roundtrip_keeps_enclosures(tmp_path):
+    """An exact multi-lane trace saves its balls as exact bounds and loads back balls containing them."""
+    from provesafe.sim.traceio import load_trace, save_trace
+
+    sc = world(("iv", F(40), F(10), 0, 1, 0), ("iv", F(0), F(10), 1), steps=20)
+    trace = run(sc, PROTOCOL, PARAMS, exact=True)
+    back = load_trace(save_trace(trace, tmp_path / "e.npz"))
+    x, y = trace.x[-1, 0], back.x[-1, 0]
+    assert isinstance(x, Ball) and isinstance(y, Ball)
+    assert y.lower <= x.lower and x.upper <= y.upper
+    assert trace.x[-1, 1] == back.x[-1, 1]  # the straight-driving vehicle stays an exact Fraction
