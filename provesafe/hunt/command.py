@@ -44,7 +44,8 @@ def register(sub: Any) -> None:
 
     r = sub.add_parser("replay", help="re-run counterexample files in exact arithmetic",
                        description="Replay counterexample files (or directories of them) in exact rational "
-                                   "arithmetic and report whether each recorded violation still reproduces. Exit "
+                                   "arithmetic (multi-lane: a turning vehicle's pose as rigorous interval "
+                                   "enclosures) and report whether each recorded violation still reproduces. Exit "
                                    "1 if any reproduces, 0 if none does, 2 if a file is malformed.")
     r.add_argument("files", nargs="+", metavar="FILE", help="counterexample JSON files or directories")
     r.add_argument("--plot", nargs="?", const="", default=None, metavar="DIR",
