@@ -29,7 +29,8 @@ def run(scenario: Scenario, protocol: Protocol, params: Params, interpretation: 
 
     exact: run in ``fractions.Fraction`` (positions, speeds, decisions and monitors exact; on the
     multi-lane engine the pose of a turning vehicle, eq. (1), is carried as rigorous ball enclosures,
-    ``provesafe.ball``; an undecidable comparison ends the replay at ``trace.meta['exact_until']``). iv_move / hv_policy: adversary callbacks
+    ``provesafe.ball``; an undecidable comparison ends the replay at ``trace.meta['exact_until']``).
+    iv_move / hv_policy: adversary callbacks
     (``MoveContext`` -> speed, ``HVContext`` -> acceleration). options: ``solver`` (a FastMPC),
     ``reference=True`` (per-vehicle cvxpy solves).
     """

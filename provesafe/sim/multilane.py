@@ -232,6 +232,7 @@ class _Run:
         self.vx: list[Any] = list(self.vu)  # speed along x over the previous slot (seen by others)
         self.fsm_prev = ["free"] * n
         self.fsm = ["free"] * n
+        self.finished: set[int] = set()  # lane changes completed at the end of the slot just simulated
         self.done = [False] * n
         self.changes: dict[int, _LaneChange] = {}
         self.records: list[dict[str, Any]] = []
@@ -282,10 +283,18 @@ class _Run:
         return self.W * self.alpha[i]
 
     # -- 1. transitions --------------------------------------------------------------------------
+    def settle(self) -> None:
+        """A lane change that completed at t (its pose reached the target lane at the end of [t-h, t)) makes the
+        vehicle free for the slot [t, t+h); the state during [t-h, t), s(t-h), which every safety-related set
+        and condition reads at t, stays processing (Section III: s(t-h) is the state during [t-h, t))."""
+        for i in self.finished:
+            self.fsm[i] = "free"
+        self.finished.clear()
+
     def transitions(self, step: int) -> None:
         specs = self.sc.vehicles
         view = self.view()
-        new = list(self.fsm_prev)
+        new = list(self.fsm)  # s(t-h), with the lane changes completed at t already free (``settle``)
         for i in range(self.n):
             if self.fsm_prev[i] != "wait":
                 continue
@@ -635,7 +644,7 @@ class _Run:
                 if abs(self.y[i] - self.target_y(i)) < Y_TOL and abs(self.theta[i]) < THETA_TOL:
                     self.y[i], self.theta[i] = self.target_y(i), self.num(0)
                     self.beta[i] = self.alpha[i]
-                    self.fsm[i] = "free"  # from the next slot on
+                    self.finished.add(i)  # free from the next slot on; s(t-h) stays processing (``settle``)
                     self.done[i] = True
                     if i in self.changes:
                         self.records[self.changes.pop(i).record]["end_step"] = step + 1
@@ -673,6 +682,7 @@ class _Run:
         for step in range(sc.steps + 1):
             marks = (len(self.tracker.violations), len(self.records))
             try:
+                self.settle()
                 if step < sc.steps:
                     self.transitions(step)
                 X.append(list(self.x))

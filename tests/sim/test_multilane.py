@@ -226,3 +226,29 @@ def test_exact_trace_roundtrip_keeps_enclosures(tmp_path):
     assert isinstance(x, Ball) and isinstance(y, Ball)
     assert y.lower <= x.lower and x.upper <= y.upper
     assert trace.x[-1, 1] == back.x[-1, 1]  # the straight-driving vehicle stays an exact Fraction
+
+
+def test_a_completed_lane_change_is_processing_during_its_last_slot():
+    """Regression (found by the multi-lane hunt as a 'lane-change' violation): an IV whose lane change ends at
+    t was processing during [t-h, t), so at t another IV's conditions see it as s(t-h) = processing (a c^l
+    candidate), not as a free c^j; the FSM and the independent audit then agree."""
+    from provesafe.hunt.codec import Source, scenario_from_json
+
+    doc = {"name": "lc-handover", "steps": 212, "vehicles": [
+        {"cls": "iv", "x": "1900609/30000", "v": "30", "lane": 1, "target_lane": 0, "request_at": 0},
+        {"cls": "hv", "x": "1900309/30000", "v": "679/50", "lane": 1},
+        {"cls": "hv", "x": "1006009/30000", "v": "0", "lane": 0, "target_lane": 1, "request_at": 10},
+        {"cls": "iv", "x": "0", "v": "20", "lane": 0},
+        {"cls": "iv", "x": "2166709/30000", "v": "157/4", "lane": -1, "target_lane": 0, "request_at": 0},
+        {"cls": "hv", "x": "1654279/30000", "v": "1/25", "lane": -1}],
+        "leader": {"-1": [{"accel": "-6", "slots": 131}],
+                   "0": [{"accel": "-6", "slots": 10}, {"accel": "4", "slots": 20}, {"accel": "-6", "slots": 5}]},
+        "hv_actions": {"1": [{"accel": "4", "slots": 212}]}, "iv_choice": "optimal", "objective": "follow"}
+    sc = scenario_from_json(doc, "scenario", Source("test"))
+    trace = run(sc, PROTOCOL, PARAMS)
+    ends = {r["vehicle"]: r["end_step"] for r in trace.meta["lane_changes"]}
+    assert 211 == ends[4]
+    assert ("processing", "free") == (trace.fsm[210][4], trace.fsm[211][4])
+    assert "processing" != trace.fsm[211][0]  # vehicle 0 may not start while vehicle 4 is still processing
+    assert all(c["holds"] for c in trace.meta["audit"])
+    assert not [v for v in trace.violations if v.property == "lane-change"]
