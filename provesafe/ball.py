@@ -160,13 +160,16 @@ class Ball:
 
     @property
     def lower(self) -> Fraction:
-        """An exact rational lower bound."""
-        return _exact_fraction(self.a.lower())
+        """An exact rational lower bound (at ``PREC_BITS`` bits: outside ``precision()`` arb would round the end
+        point to the context's 53 bits, a valid but much looser bound)."""
+        with precision():
+            return _exact_fraction(self.a.lower())
 
     @property
     def upper(self) -> Fraction:
-        """An exact rational upper bound."""
-        return _exact_fraction(self.a.upper())
+        """An exact rational upper bound (see ``lower``)."""
+        with precision():
+            return _exact_fraction(self.a.upper())
 
     def bounds(self, digits: int = 30) -> tuple[Fraction, Fraction]:
         """(lower, upper) rounded outward to *digits* decimal places: shorter, still rigorous, bounds."""

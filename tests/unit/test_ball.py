@@ -115,3 +115,12 @@ def test_exact_function_accepts_balls() -> None:
         out = fn(third())
     assert isinstance(out, Ball)
     assert out.lower <= F(1, 18) + F(1, 3) <= out.upper
+
+
+def test_bounds_are_tight_outside_the_precision_block() -> None:
+    """Exact bounds read after the computation (python-flint back at 53 bits) keep the ball's tightness."""
+    b = third()
+    lo, hi = b.bounds()
+    assert lo <= F(1, 3) <= hi
+    assert hi - lo <= F(2, 10**30)
+    assert b.upper - b.lower < F(1, 10**70)
