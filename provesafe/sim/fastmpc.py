@@ -413,7 +413,10 @@ class FastMPC:
         self._next_memory = {}
         if parts:
             if self.method == "ipm":
-                self._solve_ipm(parts, results, keys if self.warm else None)
+                # a diverging candidate of a batch overflows to inf/nan; such rows never pass ipm_accept (it
+                # requires finite x and KKT residuals <= tol, and nan compares false), so the warnings are noise
+                with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                    self._solve_ipm(parts, results, keys if self.warm else None)
             else:
                 self._solve_parts(parts, results, allow_split=True)
         self._memory = self._next_memory
