@@ -2,7 +2,8 @@
 
 For each deliberately broken variant (provesafe/data/variants/hunt-broken-*.toml) and its property,
 the number of simulations and the seconds to the first (float) violation, for the hunter (its
-protocol-derived corner examples first, then Hypothesis with boundary-biased draws and targeting)
+protocol-derived corner examples first, then Hypothesis with targeting, every numeric field drawn
+from a mixture: boundary-biased half of the time, uniform on its grid otherwise)
 and for uniform random search over the same scenario space (``random_search``: every dimension of
 ``ScenarioSpace`` drawn uniformly -- speeds on [0, v_max], gap - distance on [0, 20 m], accelerations
 on the admissible range, slot counts on [1, max_steps] -- never the hunter's corner or boundary
@@ -29,8 +30,10 @@ import platform
 import random
 import statistics
 import time
+from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -64,11 +67,11 @@ SPACE_NOTE = ("ScenarioSpace (provesafe/hunt/strategies.py): kinds pair, hv-foll
               "min-feasible, optimal; steps = segments + tail, tail uniform on [0, max_steps], capped at max_steps")
 
 
-def _median(xs: list[float | None], cap: int) -> float:
+def _median(xs: Sequence[float | None], cap: int) -> float:
     return statistics.median([cap if x is None else x for x in xs])
 
 
-def _censored(xs: list[float | None]) -> bool:
+def _censored(xs: Sequence[float | None]) -> bool:
     """The median is affected by searches that found nothing (it is then only a lower bound)."""
     known = sorted(x for x in xs if x is not None)
     return len(known) <= len(xs) // 2
@@ -94,7 +97,8 @@ def compare(seeds: int, cap: int, random_cap: int, rare_cap: int, rare_hunter_ca
             r_sims.append(rr.first_hit)
             r_secs.append(rr.seconds if rr.first_hit is not None else None)
             r_conf.append(rr.confirmed)
-        row = {"variant": name, "property": prop, "rare": rare, "hunter_sims": h_sims, "random_sims": r_sims,
+        row: dict[str, Any] = {
+               "variant": name, "property": prop, "rare": rare, "hunter_sims": h_sims, "random_sims": r_sims,
                "hunter_status": h_status, "random_confirmed_exactly": r_conf,
                "hunter_median_sims": _median(h_sims, h_cap), "random_median_sims": _median(r_sims, r_cap),
                "hunter_median_s": statistics.median([s for s in h_secs if s is not None] or [float("nan")]),

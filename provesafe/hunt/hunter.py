@@ -569,7 +569,7 @@ def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp:
                             rr.step or 0, rr.vehicle or 0, rr.margin, rr.margin_float or float("nan"),
                             hit.detail if hit else "",
                             Found("hunt", seed, "shrink" if "shrink" in ph.phases else "generate", ph.examples,
-                                  case.kind), _protocol_file(protocol))
+                                  case.kind), _protocol_file(protocol), margin_bounds=rr.margin_bounds)
         ph.counterexample, ph.replay, ph.message = cx, rr, rr.message
         if out_dir is None:
             ph.status = "new"

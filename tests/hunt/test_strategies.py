@@ -87,3 +87,47 @@ def test_corner_examples_satisfy_the_hypotheses() -> None:
         limit = SPACE.front_brake_limit(PAPER, classes, platoons)
         assert all(seg.accel >= limit for seg in case.scenario.leader.get(0, ()))
     assert corners[0].scenario.iv_choice == "brake"
+
+
+def _hunter_draws(n: int, draw: object) -> list:
+    """*n* values drawn by *draw(data)* inside a seeded Hypothesis run (local-constants pool emptied, as in a hunt)."""
+    from hypothesis import HealthCheck, Phase
+    from hypothesis import seed as hseed
+    from hypothesis import strategies as st
+
+    from provesafe.hunt.hunter import _no_local_constants
+
+    out: list = []
+
+    @hseed(0)
+    @settings(max_examples=n, database=None, phases=[Phase.generate], deadline=None, derandomize=False,
+              suppress_health_check=list(HealthCheck))
+    @given(st.data())
+    def run(data: object) -> None:
+        out.append(draw(data))  # type: ignore[operator]
+
+    with _no_local_constants():
+        run()
+    return out
+
+
+def test_uniform_index_spreads_over_the_whole_range() -> None:
+    """uniform_index(4201) puts between 15 % and 35 % of its draws in each quarter of the range (Hypothesis'
+    own st.integers(0, 4200) puts about half of them below 256)."""
+    from provesafe.hunt.strategies import uniform_index
+
+    xs = _hunter_draws(400, lambda data: data.draw(uniform_index(4201)))
+    assert all(0 <= x <= 4200 for x in xs)
+    shares = [sum(1 for x in xs if q * 1050 <= x < (q + 1) * 1050 + (q == 3)) / len(xs) for q in range(4)]
+    assert all(0.15 <= s <= 0.35 for s in shares), shares
+
+
+def test_hunter_draws_interior_speeds() -> None:
+    """At least a third as many of the hunter's leader speeds as of uniform draws (18/42) lie in the interior
+    (21, 29) u (31, 41) m/s, which holds no special value: the boundary preference does not starve the
+    interior (measured 18 %; 4 % before the uniform half of ``HypothesisChooser.number``)."""
+    from provesafe.hunt.strategies import HypothesisChooser
+
+    vs = _hunter_draws(500, lambda data: SPACE.draw(HypothesisChooser(data)).scenario.vehicles[0].v)
+    share = sum(1 for v in vs if 21 < v < 29 or 31 < v < 41) / len(vs)
+    assert share >= 18 / 42 / 3, share
