@@ -164,8 +164,12 @@ def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.",
                     figures.append(Figure(png.relative_to(root.resolve()).as_posix(),
                                           f"hunt: counterexample to '{prop}' ({f.name})"))
         if p.get("status") in ("new", "known"):
+            cx_doc = p.get("counterexample") or {}
+            how = ("violation confirmed by the exact replay, interval arithmetic for the turning vehicle's pose"
+                   if (cx_doc.get("violation") or {}).get("margin_bounds") is not None
+                   else "violation replayed exactly")
             rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "refuted",
-                            f"violation replayed exactly: {p.get('message', '')} (found after {searched})", rel))
+                            f"{how}: {p.get('message', '')} (found after {searched})", rel))
         elif p.get("status") == "float-only":
             rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "unknown",
                             f"a float run violated it but the exact replay did not confirm it; {searched}"))
