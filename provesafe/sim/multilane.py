@@ -426,56 +426,43 @@ class _Run:
         else:
             u[i] = max(lo, min(cmd, rule_up))
 
-    def decide_processing(self, step: int, i: int, u: list[Any], status: list[str], drow: list[float],
-                          mrow: list[float]) -> None:
-        if self.exact:
-            self.decide_processing_exact(step, i, u, status, drow, mrow)
-            return
+    def decide_processing(self, step: int, i: int, u: list[Any], status: list[str], drow: list[Any],
+                          mrow: list[Any]) -> None:
+        """The first move of IV *i* in processing: the convex longitudinal part of MPC (15) (module docstring,
+        item 4). In exact mode the move is an exact rational whose feasibility for c^j and c^l is decided for
+        every point of the enclosures (``ball.Undecided`` stops the replay otherwise)."""
         ch = self.changes[i]
         v = self.vu[i]
         m = self.model_j
         lo, hi = m.bounds0(v)
         X, V = self.x, self.vx
         j = cj_of(self.protocol, self.interp, self.params, X, V, i, ch.sets.plus_i1)
-        cand = set(ch.sets.plus_i2) | set(ch.sets.plus_h)
-        if self.interp.get("cstar") == "intended":
-            own = {self.beta[i], self.alpha[i]}
-            cand |= {c for c in range(self.n) if c != i and self.cls[c] == "iv" and self.fsm[c] == "processing"
-                     and X[i] <= X[c] and (self.alpha[c] in own or self.beta[c] in own)}
-        l_ = self.cl_of(i, ch, cand)
-        upper, margins = hi, []
-        if lo > hi:
-            upper = math.nan
+        l_ = self.cl_of(i, ch, self.candidates(i, ch))
+        margins: list[tuple[Any, Any]] = []
         if j is not None:
-            gap = X[j] - X[i]
-            up = float(largest_first_move(m, np.array([v]), np.array([V[j]]), np.array([gap]))[0]) if lo <= hi \
-                else math.nan
-            upper = min(upper, up) if not math.isnan(up) else math.nan
             d = self.dist_j(V[i], V[j])
-            margins.append((gap - d, d))
+            margins.append((X[j] - X[i] - d, d))
         if l_ is not None:
-            gap = X[l_] - X[i]
-            up = self.fixed.largest(lo, hi, gap) if lo <= hi and not math.isnan(upper) else math.nan
-            upper = min(upper, up) if not math.isnan(up) else math.nan
-            d = float(self.ds_np(V[i]))
-            margins.append((gap - d, d))
+            d = self.dist_l(V[i]) if self.exact else float(self.ds_np(V[i]))
+            margins.append((X[l_] - X[i] - d, d))
         if margins:
-            mm = min(margins)
-            mrow[i], drow[i] = mm[0], mm[1]
+            mrow[i] = rmin([mm[0] for mm in margins])
+            drow[i] = min(margins, key=lambda mm: float(mm[0]))[1]
         self.keys_used[i].add("lane.mpc15")
-        if math.isnan(upper) or upper < lo:
+        upper = (self._upper_exact if self.exact else self._upper_float)(lo, hi, v, i, j, l_)
+        if upper is None:
             u[i] = fallback_speed(self.fallback, v, m, self.params.iv.a_min)
             status[i] = f"infeasible:{self.fallback}"
             self.counts["infeasible"] += 1
-            self.tracker.event("mpc-infeasible", step, i, mrow[i] if margins else -1.0,
+            self.tracker.event("mpc-infeasible", step, i, mrow[i] if margins else self.num(-1),
                                f"MPC (15) infeasible (c^j={j}, c^l={l_}); {self.fallback}")
             return
         choice = self.sc.iv_choice
         if self.iv_move is not None:
             ref = j if j is not None else l_
             ctx = MoveContext(step, i, "lane.mpc15", v, None if ref is None else V[ref],
-                              None if ref is None else X[ref] - X[i], lo, upper, False)
-            raw = float(self.iv_move(ctx))
+                              None if ref is None else X[ref] - X[i], lo, upper, self.exact)
+            raw = self.num(self.iv_move(ctx))
             u[i] = clamp(raw, lo, upper)
             if u[i] != raw:
                 self.counts["callback_clamped"] += 1
@@ -486,8 +473,49 @@ class _Run:
             u[i], status[i] = upper, choice
         else:
             spec = self.sc.vehicles[i]
-            desired = float(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
+            desired = self.num(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
             u[i], status[i] = clamp(desired, lo, upper), "mpc15"
+
+    def _upper_float(self, lo: float, hi: float, v: float, i: int, j: int | None, l_: int | None) -> float | None:
+        """u*, the largest feasible first move for c^j and c^l (floats, tolerance ``FLOAT_TOL``); None: none."""
+        if lo > hi:
+            return None
+        X, V = self.x, self.vx
+        upper = hi
+        if j is not None:
+            up = float(largest_first_move(self.model_j, np.array([v]), np.array([V[j]]), np.array([X[j] - X[i]]))[0])
+            if math.isnan(up):
+                return None
+            upper = min(upper, up)
+        if l_ is not None:
+            up = self.fixed.largest(lo, hi, X[l_] - X[i])
+            if math.isnan(up):
+                return None
+            upper = min(upper, up)
+        return None if upper < lo else upper
+
+    def _upper_exact(self, lo: Fraction, hi: Fraction, v: Fraction, i: int, j: int | None,
+                     l_: int | None) -> Fraction | None:
+        """u* in exact arithmetic: the largest first move found by exact bisection (``largest_true_exact``) that
+        is feasible for c^j (MPC (5) margins, D0 with the lane-change a_min) and for c^l (the fixed-obstacle
+        margins) at every point of the enclosures; None: MPC (15) is infeasible."""
+        if lo > hi:
+            return None
+        X, V, m = self.x, self.vx, self.model_j
+        preds = []
+        if j is not None:
+            gap_j, vj = X[j] - X[i], V[j]
+            preds.append(lambda w: m.first_move_margin_exact(w, vj, gap_j) >= 0)
+        if l_ is not None:
+            gap_l = X[l_] - X[i]
+            preds.append(lambda w: self.fixed.margin_exact(self.dist_l, self.lane_a_exact, self.h, w, gap_l) >= 0)
+        upper = hi
+        for pred in preds:
+            top = largest_true_exact(pred, lo, upper)
+            if top is None:
+                return None
+            upper = top
+        return upper
 
     def candidates(self, i: int, ch: _LaneChange) -> set[int]:
         """MPC (15)'s candidates for c^l: the frozen C+_I2 and C+_H (and, ``cstar=intended``, IVs ahead in
@@ -507,75 +535,6 @@ class _Run:
         if now_h != ch.plus_h_now:
             self.records[ch.record]["plus_h_changed"] = True
         return min(cand, key=lambda c: (X[c], c)) if cand else None
-
-    def decide_processing_exact(self, step: int, i: int, u: list[Any], status: list[str], drow: list[Any],
-                                mrow: list[Any]) -> None:
-        """``decide_processing`` in exact arithmetic: the first move is an exact rational whose feasibility
-        for c^j (MPC (5) margins, D0 with the lane-change a_min) and c^l (the fixed-obstacle margins) is
-        decided for every point of the enclosures (``ball.Undecided`` stops the replay otherwise); the upper
-        end u* is the largest such move found by exact bisection (``largest_true_exact``)."""
-        ch = self.changes[i]
-        v = self.vu[i]
-        m = self.model_j
-        lo, hi = m.bounds0(v)
-        X, V = self.x, self.vx
-        j = cj_of(self.protocol, self.interp, self.params, X, V, i, ch.sets.plus_i1)
-        l_ = self.cl_of(i, ch, self.candidates(i, ch))
-        h, a = self.h, self.lane_a_exact
-
-        def ds(w: Any) -> Any:
-            return self.dist_l(w)
-
-        feasible = lo <= hi
-        preds = []
-        margins: list[tuple[Any, Any]] = []
-        if j is not None:
-            gap_j, vj = X[j] - X[i], V[j]
-            preds.append(lambda w: m.first_move_margin_exact(w, vj, gap_j) >= 0)
-            d = self.dist_j(V[i], V[j])
-            margins.append((gap_j - d, d))
-        if l_ is not None:
-            gap_l = X[l_] - X[i]
-            preds.append(lambda w: self.fixed.margin_exact(ds, a, h, w, gap_l) >= 0)
-            d = self.dist_l(V[i])
-            margins.append((gap_l - d, d))
-        if margins:
-            mrow[i] = rmin([mm[0] for mm in margins])
-            drow[i] = min(margins, key=lambda mm: float(mm[0]))[1]
-        self.keys_used[i].add("lane.mpc15")
-        upper: Any = hi
-        if feasible:
-            for pred in preds:
-                top = largest_true_exact(pred, lo, upper)
-                if top is None:
-                    feasible = False
-                    break
-                upper = top
-        if not feasible:
-            u[i] = fallback_speed(self.fallback, v, m, self.params.iv.a_min)
-            status[i] = f"infeasible:{self.fallback}"
-            self.counts["infeasible"] += 1
-            self.tracker.event("mpc-infeasible", step, i, mrow[i] if margins else Fraction(-1),
-                               f"MPC (15) infeasible (c^j={j}, c^l={l_}); {self.fallback}")
-            return
-        choice = self.sc.iv_choice
-        if self.iv_move is not None:
-            ref = j if j is not None else l_
-            ctx = MoveContext(step, i, "lane.mpc15", v, None if ref is None else V[ref],
-                              None if ref is None else X[ref] - X[i], lo, upper, True)
-            raw = Fraction(self.iv_move(ctx))
-            u[i] = clamp(raw, lo, upper)
-            if u[i] != raw:
-                self.counts["callback_clamped"] += 1
-            status[i] = "callback"
-        elif choice in ("brake", "min-feasible"):
-            u[i], status[i] = lo, choice
-        elif choice == "max-feasible":
-            u[i], status[i] = upper, choice
-        else:
-            spec = self.sc.vehicles[i]
-            desired = Fraction(self.sc.desired_speed if self.sc.desired_speed is not None else spec.v)
-            u[i], status[i] = clamp(desired, lo, upper), "mpc15"
 
     # -- 6. monitors -----------------------------------------------------------------------------
     def occupied(self, i: int) -> set[int]:
