@@ -213,7 +213,7 @@ def main() -> None:
             "machine": {"cores": os.cpu_count(), "note": "2 cores, shared with another helper's runs",
                         "python": platform.python_version(), "numpy": np.__version__,
                         "platform": platform.platform(), "processor": platform.processor() or platform.machine()},
-            "date": "2026-12-13", "seeds": args.seeds, "cap": args.cap, "rare_cap": args.rare_cap,
+            "date": time.strftime("%Y-%m-%d"), "seeds": args.seeds, "cap": args.cap, "rare_cap": args.rare_cap,
             "rare_hunter_cap": args.rare_hunter_cap, "max_steps": MAX_STEPS,
             "random_cap": args.random_cap, "scenario_space": SPACE_NOTE,
             "comparison": rows, "multilane": ml, "throughput": tp, "batch_throughput": btp,
