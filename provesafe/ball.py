@@ -205,10 +205,6 @@ class Ball:
     __str__ = __repr__
 
 
-def is_ball(x: Any) -> bool:
-    return isinstance(x, Ball)
-
-
 def real(x: Any) -> Fraction | Ball:
     """A Ball as it is; a Fraction, int, float (its exact binary value) or sympy rational as a Fraction."""
     if isinstance(x, Ball | Fraction):
@@ -221,31 +217,26 @@ def real(x: Any) -> Fraction | Ball:
     raise TypeError(f"{x!r} is not a rational or a ball")
 
 
+def _elementary(x: Any, name: str, at_zero: int) -> Fraction | Ball:
+    """The arb function *name* of x as a ball; the exact value *at_zero* when x is an exact 0."""
+    if not isinstance(x, Ball) and x == 0:
+        return Fraction(at_zero)
+    return Ball(getattr(_arb(x), name)())
+
+
 def sin(x: Any) -> Fraction | Ball:
     """sin x, exact at x = 0."""
-    if not isinstance(x, Ball) and x == 0:
-        return Fraction(0)
-    return Ball(_arb(x).sin())
+    return _elementary(x, "sin", 0)
 
 
 def cos(x: Any) -> Fraction | Ball:
     """cos x, exact at x = 0."""
-    if not isinstance(x, Ball) and x == 0:
-        return Fraction(1)
-    return Ball(_arb(x).cos())
+    return _elementary(x, "cos", 1)
 
 
 def sinc(x: Any) -> Fraction | Ball:
     """sin(x)/x (1 at x = 0), exact at x = 0."""
-    if not isinstance(x, Ball) and x == 0:
-        return Fraction(1)
-    return Ball(_arb(x).sinc())
-
-
-def tanh(x: Any) -> Fraction | Ball:
-    if not isinstance(x, Ball) and x == 0:
-        return Fraction(0)
-    return Ball(_arb(x).tanh())
+    return _elementary(x, "sinc", 1)
 
 
 def sqrt(x: Any) -> Ball:
@@ -253,10 +244,6 @@ def sqrt(x: Any) -> Ball:
     if a < 0:
         raise ValueError("sqrt of a negative number")
     return Ball(a.nonnegative_part().sqrt())
-
-
-def pi() -> Ball:
-    return Ball(arb.pi())
 
 
 def _pick(values: Iterable[Any], big: bool) -> Any:
@@ -289,5 +276,5 @@ def certainly(test: Any) -> bool:
         return False
 
 
-__all__ = ["PREC_BITS", "Ball", "Undecided", "certainly", "cos", "is_ball", "pi", "precision", "real", "rmax",
-           "rmin", "sin", "sinc", "sqrt", "tanh"]
+__all__ = ["PREC_BITS", "Ball", "Undecided", "certainly", "cos", "precision", "real", "rmax", "rmin",
+           "sin", "sinc", "sqrt"]
