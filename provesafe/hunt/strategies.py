@@ -463,6 +463,16 @@ class ScenarioSpace:
         return out
 
     # -- multi-lane worlds (Section III) ------------------------------------------------------------
+    def _subject_column(self, c: Chooser, p: Params, lane: int, speed: Callable[[str], Fraction],
+                        notes: list[str]) -> tuple[list[VehicleSpec], int]:
+        """The subject IV's lane: an optional leader and follower (class drawn) around the IV, front at x = 0;
+        returns the column and the subject's index in it."""
+        lead = c.choice((None, "iv", "hv"), "leader class")
+        back = c.choice((None, "iv", "hv"), "follower class")
+        classes = [k for k in (lead, "iv", back) if k is not None]
+        vs = [speed(f"v{lane}[{i}]") for i in range(len(classes))]
+        return self._column(c, p, lane, classes, vs, Fraction(0), f"l{lane}-", notes), (1 if lead else 0)
+
     def _column(self, c: Chooser, p: Params, lane: int, classes: Sequence[str], vs: Sequence[Fraction],
                 x_front: Fraction, tag: str, notes: list[str]) -> list[VehicleSpec]:
         """One lane's vehicles, front first, each at the multi-lane following distance of its row
@@ -499,12 +509,8 @@ class ScenarioSpace:
         vehicles: list[VehicleSpec] = []
         if kind == "ml-hv-light":
             # lane 1: [leader?] subject IV [follower?]; lane 0: the HV that turns its light on (-> lane 1)
-            lead = c.choice((None, "iv", "hv"), "leader class")
-            back = c.choice((None, "iv", "hv"), "follower class")
-            cls1 = [k for k in (lead, "iv", back) if k is not None]
-            vs1 = [speed(f"v1[{i}]") for i in range(len(cls1))]
-            col1 = self._column(c, p, 1, cls1, vs1, Fraction(0), "l1-", notes)
-            subj = col1[1 if lead else 0]
+            col1, k_s = self._subject_column(c, p, 1, speed, notes)
+            subj = col1[k_s]
             v_h = speed("v_hv")
             yield_d = self.hypothesis_gap(p, "multi.iv.yield", "iv", subj.v, v_h, Fraction(0))
             off = c.number(Fraction(-20), Fraction(80), 100, "offset",
@@ -521,12 +527,7 @@ class ScenarioSpace:
                          f"slot {at}")
         elif kind == "ml-iv-change":
             # lane 0: [leader?] subject IV (-> lane 1) [follower?]; lane 1: vehicle A ahead, B behind A
-            lead = c.choice((None, "iv", "hv"), "leader class")
-            back = c.choice((None, "iv", "hv"), "follower class")
-            cls0 = [k for k in (lead, "iv", back) if k is not None]
-            vs0 = [speed(f"v0[{i}]") for i in range(len(cls0))]
-            col0 = self._column(c, p, 0, cls0, vs0, Fraction(0), "l0-", notes)
-            k_s = 1 if lead else 0
+            col0, k_s = self._subject_column(c, p, 0, speed, notes)
             subj = col0[k_s]
             cls1 = [c.choice(("iv", "hv"), "class A"), c.choice(("iv", "hv"), "class B")]
             vs1 = [speed("vA"), speed("vB")]
