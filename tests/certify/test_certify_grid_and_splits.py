@@ -22,7 +22,14 @@ from provesafe.params import load_params
 from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
-DATA = Path(__file__).parent / "data"
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 F = Fraction
 _PLANS: dict[str, tuple] = {}
 
@@ -41,7 +48,7 @@ def _grid(variant: str, rule: str, n: int):
 
 @settings(max_examples=30, deadline=None)
 @given(st.sampled_from([("lmk", "single.iv.follower-iv"), ("lmk", "single.iv.follower-hv"),
-                        (str(DATA / "unsafe-corner.toml"), "single.iv.follower-iv")]),
+                        (fixture("unsafe-corner"), "single.iv.follower-iv")]),
        st.integers(0, 9), st.integers(0, 9), st.fractions(0, 1, max_denominator=97),
        st.fractions(0, 1, max_denominator=97))
 def test_grid_lower_bound_is_below_exact_margins(case, i, j, s, t):
@@ -98,7 +105,7 @@ def test_stalled_cells_are_unknown_with_the_reason():
 def test_unsafe_corner_is_refuted_and_found():
     """The unsafe-corner variant is refuted; every refuted cell touches the corner near v = vL = 0 and the cells
     away from it are certified."""
-    p = build_problem(get_protocol(str(DATA / "unsafe-corner.toml")), load_params("paper"), "braking-feasible",
+    p = build_problem(get_protocol(fixture("unsafe-corner")), load_params("paper"), "braking-feasible",
                       "single.iv.follower-iv", Interpretation(), None, {"v": (F(0), F(4)), "vL": (F(0), F(4))})
     o = solve(p, 4, 2)
     assert Verdict.REFUTED == o.verdict

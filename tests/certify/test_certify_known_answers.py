@@ -12,7 +12,14 @@ from provesafe.params import load_params
 from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
-DATA = Path(__file__).parent / "data"
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 F = Fraction
 
 
@@ -25,14 +32,14 @@ def _solve(variant: str, box: dict[str, tuple[Fraction, Fraction]] | None, cells
 
 def test_zero_on_a_line_is_certified():
     """Margins exactly zero on the diagonal v = vL are certified, with worst exact margin 0."""
-    o = _solve(str(DATA / "zero-line.toml"), {"v": (F(1), F(9)), "vL": (F(1), F(9))})
+    o = _solve(fixture("zero-line"), {"v": (F(1), F(9)), "vL": (F(1), F(9))})
     assert Verdict.CERTIFIED == o.verdict
     assert o.worst is not None and "0" == o.worst["value"]
 
 
 def test_safe_variant_is_certified():
     """Keeping the stopping distance d_s + d_min certifies braking feasibility near the origin."""
-    o = _solve(str(DATA / "safe-ds.toml"), {"v": (F(0), F(2)), "vL": (F(0), F(2))})
+    o = _solve(fixture("safe-ds"), {"v": (F(0), F(2)), "vL": (F(0), F(2))})
     assert Verdict.CERTIFIED == o.verdict
     assert 0 == o.counts["unknown"] + o.counts["refuted"]
 

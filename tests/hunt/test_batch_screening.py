@@ -4,18 +4,27 @@ from __future__ import annotations
 
 import math
 import random
+from pathlib import Path
 
 from provesafe import Interpretation, get_protocol, load_params
 from provesafe.hunt.hunter import batchable, evaluate_many, evaluate_reference
 from provesafe.hunt.random_search import random_search
 from provesafe.hunt.strategies import RandomChooser, ScenarioSpace
 
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 PAPER = load_params("paper")
 
 
 def test_batch_scores_and_guides_equal_the_trace_ones() -> None:
     """Scores, guides and violated properties agree (1e-9 m) between the two paths on drawn cases."""
-    proto = get_protocol("hunt-broken-hv-behind-ignored")
+    proto = get_protocol(fixture("hunt-broken-hv-behind-ignored"))
     space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=40)
     chooser = RandomChooser(random.Random(5))
     cases = [c for c in (space.draw(chooser) for _ in range(30)) if batchable(c)]
@@ -34,7 +43,7 @@ def test_batch_scores_and_guides_equal_the_trace_ones() -> None:
 
 def test_random_search_counts_the_same_with_and_without_batches() -> None:
     """Chunked batch screening finds the first violation at the same draw as sequential screening."""
-    proto = get_protocol("hunt-broken-no-quadratic")
+    proto = get_protocol(fixture("hunt-broken-no-quadratic"))
     space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=60,
                           iv_choices=("brake", "max-feasible", "min-feasible"))
     a = random_search(space, "collision", proto, max_simulations=40, seed=2, batch=True, batch_size=16)

@@ -10,6 +10,14 @@ import pytest
 
 from provesafe.cli import main
 
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 ROOT = Path(__file__).resolve().parents[2] / "counterexamples"
 
 
@@ -48,7 +56,8 @@ def test_hunt_bad_budget_exits_2() -> None:
 
 def test_hunt_finding_nothing_exits_0(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A short hunt that finds nothing exits 0 and reports how much it searched, not 'safe'."""
-    code = main(["hunt", "--variant", "hunt-conservative-brickwall", "--property", "collision", "--kind", "pair",
+    code = main(["hunt", "--variant", fixture("hunt-conservative-brickwall"), "--property", "collision",
+                 "--kind", "pair",
                  "--max-examples", "5", "--out", str(tmp_path), "--format", "json"])
     out = json.loads(capsys.readouterr().out)
     assert 0 == code
@@ -59,7 +68,7 @@ def test_hunt_finding_nothing_exits_0(tmp_path: Path, capsys: pytest.CaptureFixt
 
 def test_hunt_new_violation_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A hunt that finds a new violation exits 1 and writes it; a second hunt knows it (exit 0)."""
-    args = ["hunt", "--variant", "hunt-broken-no-dmin", "--property", "min-gap", "--kind", "pair",
+    args = ["hunt", "--variant", fixture("hunt-broken-no-dmin"), "--property", "min-gap", "--kind", "pair",
             "--max-examples", "10", "--out", str(tmp_path)]
     assert 1 == main(args)
     written = sorted(tmp_path.rglob("*.json"))

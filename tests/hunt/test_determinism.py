@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from provesafe import get_protocol, load_params
 from provesafe.hunt import hunt
 
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 
 def _summary(seed: int) -> dict:
-    r = hunt(get_protocol("hunt-broken-no-quadratic"), load_params("paper"), properties=["collision", "invariant"],
+    r = hunt(get_protocol(fixture("hunt-broken-no-quadratic")), load_params("paper"),
+             properties=["collision", "invariant"],
              max_examples=8, shrink_limit=10, max_steps=120, seed=seed, out_dir=None)
     d = r.to_dict()
     for key in ("seconds",):

@@ -3,10 +3,20 @@ over-conservative protocol. This is what makes 'nothing found' on the paper's pr
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from provesafe import get_protocol, load_params
 from provesafe.hunt import hunt
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
 
 PAPER = load_params("paper")
 BUDGET = {"max_examples": 60, "shrink_limit": 25, "max_steps": 250, "out_dir": None, "seed": 0}
@@ -24,7 +34,7 @@ BROKEN = [
 @pytest.mark.parametrize(("variant", "prop"), BROKEN)
 def test_broken_variant_is_falsified(variant: str, prop: str) -> None:
     """A deliberately broken variant is falsified (exact replay) within 60 examples."""
-    result = hunt(get_protocol(variant), PAPER, properties=[prop], **BUDGET)
+    result = hunt(get_protocol(fixture(variant)), PAPER, properties=[prop], **BUDGET)
     outcome = result.properties[prop]
     assert "new" == outcome.status, result.text()
     assert outcome.replay is not None and outcome.replay.reproduces
@@ -33,7 +43,7 @@ def test_broken_variant_is_falsified(variant: str, prop: str) -> None:
 
 def test_conservative_variant_is_not_falsified() -> None:
     """The over-conservative brick-wall variant shows no collision within 30 examples."""
-    result = hunt(get_protocol("hunt-conservative-brickwall"), PAPER, properties=["collision"],
+    result = hunt(get_protocol(fixture("hunt-conservative-brickwall")), PAPER, properties=["collision"],
                   **{**BUDGET, "max_examples": 30})
     assert "none" == result.properties["collision"].status, result.text()
     assert 30 == result.properties["collision"].examples
@@ -43,6 +53,6 @@ def test_conservative_variant_is_not_falsified() -> None:
 @pytest.mark.parametrize("prop", ["collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule"])
 def test_conservative_variant_is_not_falsified_long(prop: str) -> None:
     """The brick-wall variant survives 150 examples per property (no confirmed violation)."""
-    result = hunt(get_protocol("hunt-conservative-brickwall"), PAPER, properties=[prop],
+    result = hunt(get_protocol(fixture("hunt-conservative-brickwall")), PAPER, properties=[prop],
                   **{**BUDGET, "max_examples": 150})
     assert result.properties[prop].status in ("none", "float-only"), result.text()

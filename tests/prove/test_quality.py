@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
 from provesafe.protocols import get_protocol
 from provesafe.prove import run_prove
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
 
 PAPER = load_params("paper")
 
@@ -21,7 +31,8 @@ BROKEN = [
 
 
 def _one(protocol: str, oid: str, reading: str):
-    r = run_prove(get_protocol(protocol), PAPER, Interpretation.parse(reading), obligations=[oid])
+    proto = get_protocol(protocol if protocol in ("lmk", "lmk-repaired") else fixture(protocol))
+    r = run_prove(proto, PAPER, Interpretation.parse(reading), obligations=[oid])
     assert 1 == len(r.results)
     return r.results[0]
 

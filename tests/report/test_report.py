@@ -15,6 +15,14 @@ from provesafe.protocols import get_protocol
 from provesafe.report.build import Settings, build_report
 from provesafe.report.verdicts import SCHEMA
 
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "reports" / "lmk-paper"
 SMALL = Settings(seed=0, hunt_examples=8, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1)
@@ -89,7 +97,7 @@ def test_fresh_report_reproduces_the_committed_verdicts(tmp_path: Path) -> None:
 
 def test_audit_of_a_broken_variant_exits_1(tmp_path: Path) -> None:
     """An audit exits 1 when the variant is refuted where the paper's protocol is not."""
-    cmd = [sys.executable, "-m", "provesafe.cli", "audit", "hunt-broken-weak-brake", "--stages", "hunt",
+    cmd = [sys.executable, "-m", "provesafe.cli", "audit", fixture("hunt-broken-weak-brake"), "--stages", "hunt",
            "--hunt-budget", "10", "--workers", "1", "--out", str(tmp_path / "a")]
     out = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=600)
     assert 1 == out.returncode, out.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,14 @@ from provesafe.sim.batch import largest_feasible, run_batch, supports, unsupport
 from provesafe.sim.fastmpc import largest_true
 
 PAPER = load_params("paper")
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
+
+
+def fixture(name: str) -> str:
+    """The path of a test-fixture variant (deliberately broken or conservative; not shipped)."""
+    return str(FIXTURES / f"{name}.toml")
+
+
 LMK = get_protocol("lmk")
 TOL = 1e-9
 
@@ -82,7 +91,7 @@ def test_batch_agrees_with_reference(scenarios: list[Scenario]) -> None:
 def test_batch_agrees_on_the_hunter_space() -> None:
     """Scenarios of the hunter's space (gaps at the hypothesis boundary) agree, on lmk and a broken variant."""
     for name in ("lmk", "hunt-broken-weak-brake"):
-        proto = get_protocol(name)
+        proto = get_protocol(name if name == "lmk" else fixture(name))
         space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=60)
         chooser = RandomChooser(random.Random(11))
         cases = [space.draw(chooser).scenario for _ in range(40)]
