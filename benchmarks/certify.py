@@ -31,14 +31,14 @@ from typing import Any
 
 import numpy as np
 
+from provesafe.catalog import get_protocol
 from provesafe.certify import bounds, grid
 from provesafe.certify.cells import enclosure, root_grid, uniform_edges
 from provesafe.certify.margins import build_problem
-from provesafe.certify.mpc import MPCState, Objective, build_model, solve_feasibility_cvxpy, solve_mpc_cvxpy
 from provesafe.compile import exact_function
 from provesafe.interpretations import Interpretation
+from provesafe.mpc import MPCState, Objective, build_model, solve_feasibility_cvxpy, solve_mpc_cvxpy
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.verdict import write_json_atomic
 
 

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from provesafe.ball import Ball
+from provesafe.catalog import get_protocol
 from provesafe.hunt.counterexample import load_counterexample
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import Scenario, run
 from provesafe.sim.scenarios import fig5_scenario
 from provesafe.verdict import write_json_atomic

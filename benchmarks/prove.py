@@ -17,9 +17,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import readings
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.prove import SPECS, memo, run_prove, z3check
 from provesafe.prove.engine import build_parts, effective_deps
 from provesafe.verdict import write_json_atomic
@@ -27,7 +27,7 @@ from provesafe.verdict import write_json_atomic
 
 def _whole_run(jobs: int) -> float:
     """Wall time [s] of the whole run in a fresh interpreter (no warm caches)."""
-    code = ("import time; from provesafe.params import load_params; from provesafe.protocols import get_protocol; "
+    code = ("import time; from provesafe.params import load_params; from provesafe.catalog import get_protocol; "
             "from provesafe.prove import run_prove; t = time.perf_counter(); "
             f"run_prove(get_protocol('lmk'), load_params('paper'), jobs={jobs}); print(time.perf_counter() - t)")
     root = Path(__file__).resolve().parents[1]

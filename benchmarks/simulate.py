@@ -6,7 +6,7 @@ reference, side by side in one run.
   from its previous slot's active set, every answer KKT-checked), timed end to end. Also timed: the same
   sweep with the warm start switched off (batched interior point only), for the contribution of each part.
 * Reference: the SAME 11 scenarios (by default the full 1000 slots; ``--ref-steps`` shortens both sides),
-  every MPC (5) solved by ``certify.mpc.solve_mpc_cvxpy`` (cvxpy DPP problem compiled once per model and
+  every MPC (5) solved by ``mpc.solve_mpc_cvxpy`` (cvxpy DPP problem compiled once per model and
   objective shape, Clarabel, tolerance 1e-10), one vehicle at a time, one scenario after the other, with
   the same simulator around it. Ratio = reference wall time / fast wall time on the same runs; the
   trajectory difference is max |x_fast - x_ref| and max |v_fast - v_ref| over every vehicle and slot.
@@ -33,12 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from provesafe.certify.mpc import solve_mpc_cvxpy
-from provesafe.certify.status import Outcome
+from provesafe.catalog import get_protocol
+from provesafe.mpc import FastMPC, Outcome, run_lockstep, solve_mpc_cvxpy
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import run
-from provesafe.sim.fastmpc import FastMPC, run_lockstep
 from provesafe.sim.scenarios import fig4_scenario, throughput, two_vehicle
 from provesafe.verdict import write_json_atomic
 

@@ -5,13 +5,12 @@ The public facade: the names a user imports.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+from ._version import __version__
+from .catalog import get_protocol
 from .errors import ProvesafeError
 from .interpretations import AMBIGUITIES, Interpretation
 from .params import Params, VehicleClass, load_grid, load_params
 from .protocol import Protocol
-from .protocols import get_protocol
 from .verdict import EngineResult, ObligationResult, Verdict
 
 __all__ = [

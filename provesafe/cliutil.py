@@ -46,7 +46,7 @@ class Common:
 
 def load_common(args: argparse.Namespace) -> Common:
     """Load the protocol, parameter set(s) and interpretation named by the common options."""
-    from .protocols import get_protocol
+    from .catalog import get_protocol
 
     protocol = get_protocol(args.variant) if getattr(args, "variant", None) else get_protocol("lmk")
     params = load_grid(args.grid) if getattr(args, "grid", None) else [load_params(args.params or "paper")]

@@ -6,10 +6,11 @@ import argparse
 import importlib
 from typing import Any
 
+from .catalog import get_protocol
 from .cliutil import emit
 from .interpretations import AMBIGUITIES
 from .params import DATA_DIR, load_params, shipped_params
-from .protocols import BUILTIN, get_protocol, shipped_variants
+from .protocols import BUILTIN, shipped_variants
 
 
 def _optional(module: str, attr: str) -> Any:

@@ -19,6 +19,7 @@ from .distances import checked_distance
 from .errors import InvalidVariant, ProvesafeError, did_you_mean
 from .expr import parse_expression
 from .protocol import Condition, K, Prediction, Protocol, Rule
+from .protocols import BUILTIN, shipped_variants
 from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
 TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions")
@@ -54,7 +55,6 @@ def _keys(table: Mapping[str, Any], valid: tuple[str, ...], *, prefix: str, src:
 
 def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, ...] = ()) -> Protocol:
     """Build a Protocol from a parsed variant table."""
-    from .protocols import BUILTIN, get_protocol, shipped_variants
 
     _keys(data, TOP, prefix="", src=src)
     for key in ("name", "extends"):
@@ -72,7 +72,7 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
                     hint=did_you_mean(str(base_name), valid_bases))
     if base_name in seen or base_name == name:
         raise _fail("the variant extends itself (a cycle)", src, "extends", base_name)
-    base = get_protocol(base_name) if base_name in BUILTIN else load_variant(shipped_variants()[base_name],
+    base = BUILTIN[base_name]() if base_name in BUILTIN else load_variant(shipped_variants()[base_name],
                                                                               seen=(*seen, name))
     desc = data.get("description", "")
     if not isinstance(desc, str):

@@ -4,7 +4,7 @@
 ``certified``: a sound numeric certificate over the stated box, re-checked independently of any
 solver; ``refuted``: a concrete counterexample replayed in exact rational arithmetic;
 ``unknown``: anything else, with the reason. Solver statuses map onto these in one place
-(``provesafe.certify.status``); nothing else rounds an ``unknown`` to an answer.
+(``provesafe.mpc.status``); nothing else rounds an ``unknown`` to an answer.
 """
 
 from __future__ import annotations

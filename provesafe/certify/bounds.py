@@ -11,12 +11,15 @@ The decision of a case is itself rigorous: it uses the interval enclosure of the
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
 from .interval import Interval, Unsupported, evaluate
+from .margins import Problem
 
 CASE_NODES = (sp.Max, sp.Min, sp.Abs)
 UNDECIDED = 2
@@ -254,4 +257,40 @@ def constraint_upper(exprs: tuple[sp.Expr, ...], env: dict[str, Interval]) -> np
         except Unsupported:
             continue
         out |= b.hi < 0
+    return out
+
+
+# --- one-variable clips (the root-grid cuts of ``cells`` and the region cuts of ``grid``) ---------
+def linear_clip(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction, bool] | None:
+    """(dimension, t, increasing) when *d* is c (x - t) in one cell variable x with rational c, t."""
+    free = list(d.free_symbols)
+    if len(free) != 1 or free[0].name not in names:  # type: ignore[attr-defined]
+        return None
+    x = free[0]
+    if not d.is_polynomial(x):
+        return None
+    poly = sp.Poly(d, x)
+    if poly.degree() != 1:
+        return None
+    c1, c0 = poly.all_coeffs()
+    if not (c1.is_Rational and c0.is_Rational):
+        return None
+    t = -c0 / c1
+    return list(names).index(x.name), Fraction(int(t.p), int(t.q)), bool(c1 > 0)  # type: ignore[attr-defined]
+
+
+def linear_threshold(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction] | None:
+    """(dimension, t) when the decision expression is c (x - t) in one cell variable x, rational c, t."""
+    lin = linear_clip(d, names)
+    return None if lin is None else (lin[0], lin[1])
+
+
+def clip_thresholds(problem: Problem) -> list[set[Fraction]]:
+    """Per cell variable, the points where a one-variable clip of some margin changes branch."""
+    out: list[set[Fraction]] = [set() for _ in problem.names]
+    for m in problem.margins.values():
+        for node in case_nodes(m):
+            found = linear_threshold(decision_expr(node), problem.names)
+            if found is not None:
+                out[found[0]].add(found[1])
     return out

@@ -40,8 +40,8 @@ import numpy as np
 import sympy as sp
 
 from ..compile import exact_function, numpy_function, to_fraction
-from . import exact
-from .bounds import UNDECIDED, case_nodes, decision_expr, margin_bounds
+from . import exact, grid
+from .bounds import UNDECIDED, case_nodes, clip_thresholds, decision_expr, linear_threshold, margin_bounds
 from .interval import Interval, fraction_enclosure
 from .margins import Problem
 
@@ -90,25 +90,6 @@ class Cell:
 
 def uniform_edges(lo: Fraction, hi: Fraction, n: int) -> list[Fraction]:
     return [lo + (hi - lo) * Fraction(k, n) for k in range(n + 1)]
-
-
-def linear_threshold(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction] | None:
-    """(dimension, t) when the decision expression is c (x - t) in one cell variable x, rational c, t."""
-    from .grid import linear_clip
-
-    lin = linear_clip(d, names)
-    return None if lin is None else (lin[0], lin[1])
-
-
-def clip_thresholds(problem: Problem) -> list[set[Fraction]]:
-    """Per cell variable, the points where a one-variable clip of some margin changes branch."""
-    out: list[set[Fraction]] = [set() for _ in problem.names]
-    for m in problem.margins.values():
-        for node in case_nodes(m):
-            found = linear_threshold(decision_expr(node), problem.names)
-            if found is not None:
-                out[found[0]].add(found[1])
-    return out
 
 
 def root_edges(problem: Problem, counts: Sequence[int]) -> list[list[Fraction]]:
@@ -426,8 +407,6 @@ def _node_text(sig: tuple[Any, ...] | None) -> str:
 def _fast_stage(problem: Problem, edges: Sequence[Sequence[Fraction]]) -> dict[str, np.ndarray] | None:
     """Lower bounds of every margin over the root grid from ``grid`` (monotonicity proved per region, then one
     outward-rounded corner value per cell), flattened in the root-grid order; None when it does not apply."""
-    from . import grid
-
     try:
         plan = grid.plan_for(problem)
         bounds = grid.lower_bounds(plan, edges)

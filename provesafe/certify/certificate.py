@@ -209,7 +209,7 @@ def _margin_ok(m: Any, names: Sequence[str], cell: tuple[tuple[Fraction, Fractio
 
 def check(data: Mapping[str, Any]) -> CheckResult:
     """Re-verify a loaded certificate (see the module docstring)."""
-    from ..protocols import get_protocol
+    from ..catalog import get_protocol
     from .run import replay
 
     t0 = time.perf_counter()

@@ -23,21 +23,19 @@ Every solve goes through ``status.classify``; every difference beyond ``TOL`` is
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import sympy as sp
 
 from .. import claims as C
 from ..compile import exact_function, to_fraction
+from ..mpc import Outcome as SolverOutcome
+from ..mpc import SolveStatus, classify
 from ..params import Params, fstr
 from ..protocol import Protocol
 from ..vocabulary import SYM
 from .margins import vehicle_class
-from .status import Outcome as SolverOutcome
-from .status import SolveStatus, classify
-
-if TYPE_CHECKING:
-    from .run import Outcome
+from .outcome import Outcome
 
 MAX_STATES = 6
 TOL = 1e-6
@@ -70,8 +68,8 @@ def crosscheck_outcome(protocol: Protocol, params: Params, outcome: Outcome) -> 
     if p.claim != "braking-feasible":
         return {"skipped": f"no solver cross-check for {p.claim}"}
     try:
-        from .mpc import MPCState, Objective, build_model, solve_mpc_cvxpy
-        from .status import Outcome as SolverOutcome
+        from ..mpc import MPCState, Objective, build_model, solve_mpc_cvxpy
+        from ..mpc import Outcome as SolverOutcome
     except ImportError as exc:  # pragma: no cover - mpc.py is part of the package
         return {"skipped": f"mpc.py not available ({exc})"}
     from ..compile import exact_function
@@ -160,7 +158,7 @@ def crosscheck_step(protocol: Protocol, params: Params, outcome: Outcome) -> dic
     program, both against exact arithmetic (see the module docstring)."""
     import cvxpy as cp
 
-    from .mpc import MPCState, build_model, solve_feasibility_cvxpy
+    from ..mpc import MPCState, build_model, solve_feasibility_cvxpy
 
     p = outcome.problem
     cls = vehicle_class(p.rule_key)

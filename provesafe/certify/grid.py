@@ -3,7 +3,7 @@
 Why it is sound (every step is a proof, none is a sample):
 
 1. *Regions.* The box is cut, per cell variable, at every one-variable clip threshold of the problem's
-   margins (``cells.clip_thresholds``: the exact rational t where ``Max(0, v - t)`` and the like change
+   margins (``bounds.clip_thresholds``: the exact rational t where ``Max(0, v - t)`` and the like change
    branch). A region is a product of closed intervals between consecutive thresholds. On a region every
    Max/Min/Abs node of a margin whose sign is fixed there -- decided in exact rational arithmetic (one-variable
    thresholds by comparing rationals, any other node by ``exact.bound`` of its decision expression) --
@@ -44,7 +44,7 @@ import numpy as np
 import sympy as sp
 
 from . import exact
-from .bounds import UNDECIDED, case_expr, case_nodes, decision_expr
+from .bounds import UNDECIDED, case_expr, case_nodes, clip_thresholds, decision_expr, linear_clip
 from .interval import Interval, fraction_enclosure
 from .margins import Problem
 
@@ -85,24 +85,6 @@ class _Node:
     dim: int | None
     t: Fraction | None
     positive: bool
-
-
-def linear_clip(d: sp.Expr, names: Sequence[str]) -> tuple[int, Fraction, bool] | None:
-    """(dimension, t, increasing) when *d* is c (x - t) in one cell variable x with rational c, t."""
-    free = list(d.free_symbols)
-    if len(free) != 1 or free[0].name not in names:  # type: ignore[attr-defined]
-        return None
-    x = free[0]
-    if not d.is_polynomial(x):
-        return None
-    poly = sp.Poly(d, x)
-    if poly.degree() != 1:
-        return None
-    c1, c0 = poly.all_coeffs()
-    if not (c1.is_Rational and c0.is_Rational):
-        return None
-    t = -c0 / c1
-    return list(names).index(x.name), Fraction(int(t.p), int(t.q)), bool(c1 > 0)  # type: ignore[attr-defined]
 
 
 @dataclass
@@ -240,8 +222,6 @@ def _margin_plan(label: str, expr: sp.Expr, names: tuple[str, ...], cuts: list[l
 
 def region_cuts(problem: Problem) -> list[list[Fraction]]:
     """Per cell variable: the box ends and every one-variable clip threshold strictly inside."""
-    from .cells import clip_thresholds
-
     out = []
     for (lo, hi), ts in zip(problem.box, clip_thresholds(problem), strict=True):
         out.append(sorted({lo, hi} | {t for t in ts if lo < t < hi}))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
@@ -21,38 +20,16 @@ from ..interpretations import Interpretation
 from ..params import Params, fstr
 from ..protocol import Protocol
 from ..verdict import EngineResult, ObligationResult, Verdict
-from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, Cell, decide
+from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, decide
+from .crosscheck import crosscheck_outcome
 from .margins import NotReducible, Problem, enumerate_problems
+from .outcome import Outcome
 
 DEFAULT_CELLS = 32
 DEFAULT_DEPTH = 8
 MAX_COUNTEREXAMPLES = 5
 
 Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list[Any]]
-
-
-@dataclass
-class Outcome:
-    """What deciding one problem gave (before it is reported once per reading)."""
-
-    problem: Problem
-    cells: list[Cell]
-    counts: dict[str, int]
-    volume: dict[str, Fraction]
-    counterexamples: list[dict[str, Any]]
-    worst: dict[str, Any] | None
-    seconds: float
-    notes: list[str] = field(default_factory=list)
-    crosscheck: dict[str, Any] = field(default_factory=dict)
-    edges: list[list[Fraction]] = field(default_factory=list)
-
-    @property
-    def verdict(self) -> Verdict:
-        if self.counterexamples:
-            return Verdict.REFUTED
-        if self.counts[UNKNOWN] == 0 and self.counts[REFUTED] == 0 and self.counts[CERTIFIED] + self.counts[VACUOUS]:
-            return Verdict.CERTIFIED
-        return Verdict.UNKNOWN
 
 
 def root_counts(problem: Problem, cells: int) -> list[int]:
@@ -205,7 +182,6 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
     outcomes_list = (mapper or _serial)(_solve_task, tasks)
     outcomes = {o.problem.fingerprint(): o for o in outcomes_list}
     if crosscheck:
-        from .crosscheck import crosscheck_outcome
 
         for o in outcomes.values():
             o.crosscheck = crosscheck_outcome(protocol, params, o)

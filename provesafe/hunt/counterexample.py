@@ -24,7 +24,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
 from ..ball import Ball
 from ..errors import InvalidCounterexample
 from ..interpretations import Interpretation
@@ -279,7 +279,7 @@ def _hit_message(prop: str, step: int, vehicle: int, margin: Fraction | None,
 
 def resolve_protocol(cx: Counterexample) -> tuple[Protocol, bool]:
     """The counterexample's protocol (by id, or its recorded variant file) and whether its hash matches."""
-    from ..protocols import get_protocol
+    from ..catalog import get_protocol
 
     protocol = get_protocol(cx.protocol_file or cx.protocol_id) if cx.protocol_file else get_protocol(cx.protocol_id)
     return protocol, protocol.hash() == cx.protocol_hash

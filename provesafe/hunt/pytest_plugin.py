@@ -64,8 +64,8 @@ def provesafe_hunt(request: Any) -> Callable[..., Any]:
     config = request.config
 
     def run(protocol: Any = "lmk", params: Any = "paper", **options: Any) -> Any:
+        from ..catalog import get_protocol
         from ..params import Params, load_params
-        from ..protocols import get_protocol
         from .hunter import hunt
 
         proto = get_protocol(protocol) if isinstance(protocol, str) else protocol

@@ -10,7 +10,8 @@ from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..verdict import write_atomic, write_json_atomic
-from .build import ReportResult, Settings, build_report
+from .build import ReportResult, build_report
+from .settings import Settings
 from .verdicts import Row
 
 SCHEMA = "provesafe.audit/1"

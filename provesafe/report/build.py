@@ -23,30 +23,8 @@ from ..protocol import Protocol
 from ..verdict import write_atomic, write_json_atomic
 from . import stages
 from .render import Section, context, render_html, render_markdown
+from .settings import STAGES, Settings
 from .verdicts import Row, summary_sentences, verdicts_document
-
-STAGES = ("prove", "certify", "hunt", "scenarios")
-
-
-@dataclass
-class Settings:
-    """The budgets of a report run (all deterministic for a seed)."""
-
-    seed: int = 0
-    hunt_examples: int = 60
-    certify_cells: int = 24
-    certify_depth: int = 4
-    short_scenarios: bool = True
-    stages: tuple[str, ...] = STAGES
-    workers: int = 2
-    known_dir: str | None = None
-    """A counterexample folder (``<protocol>/<property>/*.json``) whose files of this protocol the hunt
-    replays first, like Hypothesis's example database (None: none)."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
-                "certify_depth": self.certify_depth, "short_scenarios": self.short_scenarios,
-                "stages": list(self.stages), "known_dir": self.known_dir}
 
 
 @dataclass
@@ -70,7 +48,7 @@ def versions() -> dict[str, str]:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             if name == "provesafe":
-                from .. import __version__
+                from .._version import __version__
 
                 out[name] = __version__
     out["python"] = sys.version.split()[0]

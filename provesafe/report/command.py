@@ -8,7 +8,8 @@ from typing import Any
 
 from ..cliutil import add_common, emit, load_common, positive_int
 from ..errors import EXIT_OK, EXIT_REFUTED, UsageError
-from .build import STAGES, Settings, build_report, default_out_dir
+from .build import build_report, default_out_dir
+from .settings import STAGES, Settings
 
 
 def _settings(args: argparse.Namespace) -> Settings:
@@ -111,7 +112,7 @@ def update_readme(path: Path, result: Any) -> None:
 
 
 def run_audit(args: argparse.Namespace) -> int:
-    from ..protocols import get_protocol
+    from ..catalog import get_protocol
     from .audit import audit
 
     args.variant = args.VARIANT

@@ -10,17 +10,15 @@ import json
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..verdict import write_json_atomic
 from .render import Figure, Section
+from .settings import Settings
 from .verdicts import Row, rows_from
-
-if TYPE_CHECKING:
-    from .build import Settings
 
 
 @dataclass

@@ -35,7 +35,7 @@ def run(scenario: Scenario, protocol: Protocol, params: Params, interpretation: 
     ``reference=True`` (per-vehicle cvxpy solves).
     """
     if is_multilane(scenario):
-        from .lanechange import run_multilane
+        from .multilane import run_multilane
 
         return run_multilane(scenario, protocol, params, interpretation, exact=exact, iv_move=iv_move,
                              hv_policy=hv_policy, **options)

@@ -9,7 +9,7 @@ IV choices of ``Scenario.iv_choice``:
   maximal-braking plan is, and the feasible first moves form [lower, u*]; u* is found on the
   model's own margin ``HorizonModel.first_move_margin_pre`` (the piece decomposition checked
   against ``claims.horizon_margins`` at build time) with the reference's grid search
-  (``fastmpc.largest_true``) reproduced bit for bit at a fraction of the evaluations
+  (``mpc.largest_true``) reproduced bit for bit at a fraction of the evaluations
   (``largest_feasible``): the transition is placed by u* in closed form (``_IVModel.root``: per
   horizon step a quadratic in the planned speed, valid while the braking continuation is unclipped),
   so the coarse rounds need no evaluation and the fine ones about two; misses gallop from the guess;
@@ -18,7 +18,7 @@ the HV rule driver (``drivers.HVRule``: the nominal driver or ``hv_actions`` seg
 into the rule), the front vehicle's piecewise-constant ``Segment`` lists, and the monitors of
 ``monitors`` (collision per the ``safe`` reading, min-gap, invariant with ``FLOAT_TOL``,
 mpc-infeasible, hv-rule). Every formula comes from the compiled protocol objects the engine uses
-(``certify.mpc.build_model``, ``drivers.hv_rule``); none is re-typed here.
+(``mpc.build_model``, ``drivers.hv_rule``); none is re-typed here.
 
 It returns, per scenario, the first violation of each property (step, vehicle, margin [m]), the
 number of violations, and the minimum margin per property (as ``Tracker.summary``), plus what the
@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ..certify.mpc import HorizonModel, build_model
 from ..compile import numpy_function
 from ..interpretations import Interpretation
+from ..mpc import HorizonModel, build_model
 from ..params import Params
 from ..protocol import Protocol
 from .api import Scenario, Segment
@@ -256,7 +256,7 @@ def largest_feasible(margin: Callable[[np.ndarray], np.ndarray], lo: np.ndarray,
                      tol: float = ROOT_TOL) -> np.ndarray:
     """Per row, the largest u in [lo, hi] with margin(u) >= 0, for a margin non-increasing in u.
 
-    It reproduces ``fastmpc.largest_true(lambda u: margin(u) >= 0, lo, hi)`` (same grids of
+    It reproduces ``mpc.largest_true(lambda u: margin(u) >= 0, lo, hi)`` (same grids of
     ``GRID_POINTS`` points, ``GRID_ROUNDS`` rounds, same float operations, so the same answer bit for
     bit whenever the predicate is monotone on the grid): hi when margin(hi) >= 0, NaN when
     margin(lo) < 0, else the last grid point found feasible. Instead of evaluating all the points of a
@@ -270,10 +270,10 @@ def largest_feasible(margin: Callable[[np.ndarray], np.ndarray], lo: np.ndarray,
     evaluates only the rows whose root lies within ``tol`` of a grid point of the round (typically
     none in the first rounds, where the grid is coarse); rows without a root are searched as above.
     """
-    from . import fastmpc
+    from .. import mpc
 
-    points = fastmpc.GRID_POINTS if points is None else points
-    rounds = fastmpc.GRID_ROUNDS if rounds is None else rounds
+    points = mpc.GRID_POINTS if points is None else points
+    rounds = mpc.GRID_ROUNDS if rounds is None else rounds
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     m = lo.shape[0]

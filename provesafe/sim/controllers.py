@@ -3,7 +3,7 @@
 The theorems claim safety for *any* feasible solution of MPC (5), so the simulator can apply, instead
 of the optimum, another feasible first move (``Scenario.iv_choice``):
 
-* ``optimal``: the MPC optimum of the Table I objective (``fastmpc.FastMPC``: warm active set, batched
+* ``optimal``: the MPC optimum of the Table I objective (``mpc.FastMPC``: warm active set, batched
   interior point, Clarabel fallback; every answer KKT-checked);
 * ``brake`` / ``min-feasible``: the maximal-braking plan's first move max(0, v + a h), a the rule's
   braking (it is the smallest admissible speed, so both choices coincide);
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
-from ..certify.mpc import HorizonModel
+from ..mpc import HorizonModel
 
 INFEASIBLE_ACTIONS = ("brake", "rule-brake", "hold")
 

@@ -26,13 +26,12 @@ import numpy as np
 import sympy as sp
 
 from .. import claims
-from ..certify.mpc import build_model
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
+from ..mpc import build_model, largest_true, largest_true_exact
 from ..params import Params
 from ..protocol import Protocol
 from ..vocabulary import SYM
-from .fastmpc import largest_true, largest_true_exact
 
 
 @dataclass(frozen=True)

@@ -23,16 +23,15 @@ from typing import Any
 import numpy as np
 
 from ..ball import Ball, certainly
-from ..certify.mpc import HorizonModel, MPCState, Objective, build_model
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
 from ..kinematics import step_1d
+from ..mpc import FastMPC, HorizonModel, MPCState, Objective, build_model, largest_first_move, largest_first_move_exact
 from ..params import Params
 from ..protocol import Protocol
 from .api import Scenario, Trace
 from .controllers import IVMove, MoveContext, clamp, fallback_speed
 from .drivers import HVContext, HVPolicy, HVRule, hv_rule, nominal_accel
-from .fastmpc import FastMPC, largest_first_move, largest_first_move_exact
 from .monitors import FLOAT_TOL, Tracker, collision_threshold, gap_properties
 from .world import accel_at, neighbours, platoon_flags, validate
 
@@ -358,7 +357,7 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
         j = nb.leader[i]
         requests.append((models[i], objectives[i], MPCState(float(v[i]), float(v[j]), float(x[j] - x[i]))))
     if reference:
-        from ..certify.mpc import solve_mpc_cvxpy
+        from ..mpc import solve_mpc_cvxpy
 
         results = [solve_mpc_cvxpy(m, o, s) for m, o, s in requests]  # type: ignore[arg-type]
     else:

@@ -32,7 +32,6 @@ from ..compile import exact_function, to_fraction
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
-from .api import Scenario, Trace
 
 STATES = ("free", "wait", "processing")
 
@@ -341,11 +340,3 @@ def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: lis
     ci = max(behind, key=lambda c: (X[c], -c)) if behind else None
     m2 = None if ci is None else X[h] - X[ci] - _rhs(protocol, interp, params, "hv.ii", vF=V[ci])
     return {"hv.i": m1, "hv.ii": m2}
-
-
-def run_multilane(scenario: Scenario, protocol: Protocol, params: Params, interpretation: Interpretation | None,
-                  **options: Any) -> Trace:
-    """The multi-lane stepping loop (``provesafe.sim.multilane.run_multilane``)."""
-    from .multilane import run_multilane as run
-
-    return run(scenario, protocol, params, interpretation, **options)

@@ -63,17 +63,16 @@ import numpy as np
 from ..ball import Ball, Undecided, precision, rmax, rmin
 from ..ball import cos as bcos
 from ..ball import sin as bsin
-from ..certify.mpc import HorizonModel, Objective, build_model
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
 from ..kinematics import UnicycleState, step_unicycle, step_unicycle_enclosed
+from ..mpc import FastMPC, HorizonModel, Objective, build_model, largest_first_move, largest_true, largest_true_exact
 from ..params import Params
 from ..protocol import Protocol, Rule
 from .api import Scenario, Trace
 from .controllers import IVMove, MoveContext, clamp, fallback_speed
 from .drivers import HVPolicy, HVRule, hv_rule
 from .engine import DEFAULT_ALPHA, DEFAULT_SPACING, _decide_ivs, _Distance, _distance, _hv_command, shared_solver
-from .fastmpc import FastMPC, largest_first_move, largest_true, largest_true_exact
 from .lanechange import (
     LaneView,
     SafetySets,

@@ -135,10 +135,10 @@ def fig4(protocol: Protocol, params: Params, interp: Interpretation | None = Non
          lockstep: bool = True) -> list[ThroughputPoint]:
     """The Fig. 4 sweep (IV share 0..100 % in 10 % steps, 12 vehicles, 1000 slots = 10 s);
     short: 4 vehicles, 400 slots, shares 0, 50, 100 %. lockstep (fast path): the shares run side by side
-    with their MPC solves batched together (``fastmpc.run_lockstep``; every problem is still solved on its
+    with their MPC solves batched together (``mpc.run_lockstep``; every problem is still solved on its
     own, so the traces are those of one-by-one runs up to rounding); ``seconds`` is then each run's wall time."""
+    from ..mpc import run_lockstep
     from . import run
-    from .fastmpc import run_lockstep
 
     if shares is None:
         shares = [0.0, 0.5, 1.0] if short else [k / 10 for k in range(11)]

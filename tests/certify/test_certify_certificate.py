@@ -8,13 +8,13 @@ from fractions import Fraction
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.certify.certificate import certificate as make_certificate
 from provesafe.certify.certificate import check, check_file, load
 from provesafe.certify.run import certify
 from provesafe.errors import InvalidCertificate
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 
 BOX = {"v": (Fraction(0), Fraction(2)), "vL": (Fraction(0), Fraction(2))}
 

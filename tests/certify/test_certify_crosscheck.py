@@ -6,13 +6,14 @@ from fractions import Fraction
 
 import pytest
 
-from provesafe.certify import crosscheck, mpc
+from provesafe import mpc
+from provesafe.catalog import get_protocol
+from provesafe.certify import crosscheck
 from provesafe.certify.margins import build_problem
 from provesafe.certify.run import solve
-from provesafe.certify.status import Outcome, SolveStatus
 from provesafe.interpretations import Interpretation
+from provesafe.mpc import Outcome, SolveStatus
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
 BOX = {"v": (Fraction(0), Fraction(3)), "vL": (Fraction(0), Fraction(3))}

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from provesafe.catalog import get_protocol
 from provesafe.certify import grid
 from provesafe.certify.cells import CERTIFIED, REFUTED, UNKNOWN, uniform_edges
 from provesafe.certify.certificate import certificate, check
@@ -19,7 +20,6 @@ from provesafe.certify.run import certify, solve
 from provesafe.compile import exact_function
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"

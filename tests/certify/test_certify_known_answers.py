@@ -5,11 +5,11 @@ from __future__ import annotations
 from fractions import Fraction
 from pathlib import Path
 
+from provesafe.catalog import get_protocol
 from provesafe.certify.margins import build_problem
 from provesafe.certify.run import solve
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"

@@ -7,13 +7,13 @@ from fractions import Fraction
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from provesafe.catalog import get_protocol
 from provesafe.certify.cells import CERTIFIED
 from provesafe.certify.margins import build_problem
 from provesafe.certify.run import solve
 from provesafe.compile import exact_function
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 
 _CACHE: dict[str, object] = {}
 

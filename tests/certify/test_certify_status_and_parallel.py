@@ -7,13 +7,14 @@ from typing import Any
 
 import numpy as np
 
-from provesafe.certify import crosscheck, mpc
+from provesafe import mpc
+from provesafe.catalog import get_protocol
+from provesafe.certify import crosscheck
 from provesafe.certify.margins import build_problem
 from provesafe.certify.run import certify, solve
-from provesafe.certify.status import Outcome, SolveStatus, classify
 from provesafe.interpretations import Interpretation
+from provesafe.mpc import Outcome, SolveStatus, classify
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.verdict import Verdict
 
 BOX = {"v": (Fraction(0), Fraction(2)), "vL": (Fraction(0), Fraction(2))}

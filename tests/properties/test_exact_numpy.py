@@ -7,10 +7,10 @@ from fractions import Fraction
 from hypothesis import given
 from hypothesis import strategies as st
 
+from provesafe.catalog import get_protocol
 from provesafe.compile import exact_function, numpy_function
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.vocabulary import SYM
 
 P = load_params("paper")

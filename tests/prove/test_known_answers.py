@@ -8,9 +8,9 @@ import pytest
 import sympy as sp
 
 from provesafe import claims
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.prove import run_prove
 from provesafe.prove.decide import decide
 from provesafe.prove.polytope import Linear, QPoly, Region, minimise

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.prove import run_prove, write_proofs
 
 ROOT = Path(__file__).resolve().parents[2] / "proofs" / "lmk" / "paper"

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.prove import run_prove
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"

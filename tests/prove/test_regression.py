@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.prove import run_prove
 
 PAPER = load_params("paper")

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
-from provesafe.report.build import Settings, build_report
+from provesafe.report.build import build_report
+from provesafe.report.settings import Settings
 from provesafe.report.verdicts import SCHEMA
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"

@@ -9,10 +9,10 @@ from fractions import Fraction as F
 import numpy as np
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.cli import main
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import Segment, run
 from provesafe.sim.exact import replay_exact
 from provesafe.sim.scenarios import fig4, line, throughput, two_vehicle

@@ -9,13 +9,23 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from provesafe.certify.mpc import MPCState, Objective, build_model, solve_mpc_cvxpy
-from provesafe.certify.status import Outcome, classify
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
+from provesafe.mpc import (
+    FastMPC,
+    IPMSettings,
+    MPCState,
+    Objective,
+    Outcome,
+    build_model,
+    classify,
+    largest_first_move,
+    largest_first_move_exact,
+    run_lockstep,
+    solve_mpc_cvxpy,
+)
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import run
-from provesafe.sim.fastmpc import FastMPC, IPMSettings, largest_first_move, largest_first_move_exact, run_lockstep
 from provesafe.sim.scenarios import fig4_scenario
 
 PROTOCOL = get_protocol("lmk")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.cli import main
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import scenarios
 from provesafe.sim.lanechange import audit_lane_changes
 

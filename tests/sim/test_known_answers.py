@@ -6,8 +6,8 @@ from fractions import Fraction as F
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import run
 from provesafe.sim.scenarios import two_vehicle
 

@@ -7,8 +7,8 @@ from fractions import Fraction as F
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from provesafe.catalog import get_protocol
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim.lanechange import LaneView, lane_change_conditions, safety_sets
 
 vehicle = st.tuples(st.integers(0, 60), st.sampled_from([1, 0, -1]), st.sampled_from([1, 0, -1, None]),

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from provesafe.ball import Ball
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.sim import Scenario, Segment, VehicleSpec, run
 from provesafe.sim.lanechange import (
     LaneView,

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import sympy as sp
 
+from provesafe.catalog import get_protocol
 from provesafe.dims import dimension
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
 from provesafe.vocabulary import LENGTH, SYM
 
 P = load_params("paper")

@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
+from provesafe.catalog import get_protocol
 from provesafe.errors import InvalidVariant
-from provesafe.protocols import get_protocol, shipped_variants
+from provesafe.protocols import shipped_variants
 from provesafe.variant import load_variant
 from provesafe.vocabulary import SYM
 

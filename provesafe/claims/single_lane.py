@@ -1,4 +1,4 @@
-"""Safety claims of the paper as margins built from the protocol's own definitions.
+"""Single-lane safety claims of the paper (Section II) as margins built from the protocol's own definitions.
 
 Every function here asks a ``Protocol`` for its expressions (distances, rule table, leader
 prediction) and composes them with the kinematics of Section II.A; none re-types a formula.
@@ -16,9 +16,11 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .interpretations import Interpretation
-from .protocol import K, Protocol
-from .vocabulary import SYM
+from ..interpretations import Interpretation
+from ..protocol import K, Protocol
+from ..vocabulary import SYM
+from .kinematic import braking_speeds
+from .rules import rule_braking
 
 v, vL, gap, h, a_max, v_max = (SYM[n] for n in ("v", "vL", "gap", "h", "a_max", "v_max"))
 u = sp.Symbol("u", real=True, nonnegative=True)
@@ -68,11 +70,6 @@ def _a(name: str) -> sp.Symbol:
     return SYM[name]
 
 
-def rule_braking(protocol: Protocol, rule_key: str) -> sp.Symbol:
-    """The deceleration symbol the rule's vehicle plans with (``a_i`` or ``a_h``)."""
-    return _a(protocol.rule(rule_key).a)
-
-
 def initial_distance(protocol: Protocol, rule_key: str, interp: Interpretation, *,
                      speed: sp.Expr = v, lead_speed: sp.Expr = vL) -> sp.Expr:
     """The distance the rule asks for, D(speed, lead_speed) [m] (Theorem 1 / 2 initial condition)."""
@@ -81,8 +78,7 @@ def initial_distance(protocol: Protocol, rule_key: str, interp: Interpretation, 
 
 def braking_plan(protocol: Protocol, rule_key: str, horizon: int, *, start: sp.Expr = v) -> list[sp.Expr]:
     """The constant maximal-braking plan u_k = max(0, start + (k+1) a h), k = 0..N-1 [m/s]."""
-    a = rule_braking(protocol, rule_key)
-    return [sp.Max(0, start + (k + 1) * a * h) for k in range(horizon)]
+    return braking_speeds(start, rule_braking(protocol, rule_key), horizon)
 
 
 def leader_prediction(protocol: Protocol, rule_key: str, interp: Interpretation, horizon: int, *,

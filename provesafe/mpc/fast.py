@@ -1,4 +1,4 @@
-"""The fast path of MPC (5): the same problem as ``certify.mpc.solve_mpc_cvxpy``, solved much faster.
+"""The fast path of MPC (5): the same problem as ``mpc.reference.solve_mpc_cvxpy``, solved much faster.
 
 * ``FastMPC.solve_batch`` (default ``method="ipm"``): every feasible problem of a batch in ONE call of
   the batched interior-point method ``ipm.solve_qcqp`` (the same constraints and objective, from the
@@ -31,7 +31,7 @@
   are found first by the criterion "MPC (5) is feasible iff maximal braking is" (valid for monotone
   models; evaluated in floats with the tolerance ``FEASIBILITY_TOL``, both methods) and left out of
   the batch; a batch that does not solve cleanly is re-solved vehicle by vehicle. Statuses are
-  mapped only by ``certify.status``; every plan is re-checked by substituting it into
+  mapped only by ``mpc.status``; every plan is re-checked by substituting it into
   ``claims.horizon_margins``.
 * ``largest_first_move``: the largest feasible first move without any solver (monotone models: the
   feasible first moves are [lower, u*], and u feasible iff "u then maximal braking" is), by
@@ -41,13 +41,11 @@
 
 from __future__ import annotations
 
-import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
-from typing import Any, TypeVar
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -57,20 +55,6 @@ import scipy.sparse as sparse
 import sympy as sp
 
 from .. import claims
-from ..ball import certainly
-from ..certify.mpc import (
-    RECHECK_TOL,
-    SOLVER_TOL,
-    HorizonModel,
-    MPCResult,
-    MPCState,
-    Objective,
-    U,
-    recheck_plans,
-    rhs_values,
-    targets_array,
-)
-from ..certify.status import Outcome, SolveStatus, classify
 from ..vocabulary import SYM
 from .ipm import (
     ActiveSetSettings,
@@ -82,10 +66,10 @@ from .ipm import (
     solve_active_set,
     solve_qcqp,
 )
-
-GRID_POINTS = 257
-GRID_ROUNDS = 5
-EXACT_DEPTH = 40
+from .model import SOLVER_TOL, HorizonModel, MPCState, U, rhs_values
+from .objectives import Objective, targets_array
+from .recheck import RECHECK_TOL, MPCResult, recheck_plans
+from .status import Outcome, SolveStatus, classify
 
 
 @dataclass(eq=False)
@@ -118,7 +102,7 @@ class CompiledModel:
         return out[:N].T, out[N:].T.reshape(len(vL), N, P)
 
     def rhs(self, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        """gap + LT_k - c0_{k,p}, shape (M, P, N) (as ``certify.mpc.rhs_values``) [m]."""
+        """gap + LT_k - c0_{k,p}, shape (M, P, N) (as ``model.rhs_values``) [m]."""
         lt, c0 = self.lead_travel_c0(vL)
         return np.swapaxes(gap[:, None, None] + lt[:, :, None] - c0, -1, -2)
 
@@ -131,7 +115,7 @@ class CompiledModel:
         return _stack(self._margins(*plans.T, vL, gap), vL.shape).T
 
     def recheck(self, plans: np.ndarray, v: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        """``certify.mpc.recheck_plans`` with the jointly compiled margins: worst signed slack per plan."""
+        """``recheck.recheck_plans`` with the jointly compiled margins: worst signed slack per plan."""
         m = self.model
         h = float(m.h)
         lo0 = np.maximum(0.0, v + float(m.a_plan) * h)
@@ -773,216 +757,4 @@ class FastMPC:
             self._solve_parts([part], results, allow_split=False)
 
 
-# --- lockstep batching of several simulations ---------------------------------------------------
-class LockstepSolver:
-    """A ``FastMPC`` shared by simulations running in threads (``run_lockstep``): each thread's
-    ``solve_batch`` waits until every live participant has submitted its slot's requests (or
-    finished), then ONE inner ``solve_batch`` covers them all. Requests are concatenated in
-    participant order, so the composition of every joint batch, hence every result, is deterministic."""
-
-    def __init__(self, inner: FastMPC, participants: int) -> None:
-        self.inner = inner
-        self._alive = participants
-        self._cv = threading.Condition()
-        self._pending: dict[int, Sequence[tuple[HorizonModel, Objective, MPCState]]] = {}
-        self._results: dict[int, list[MPCResult]] = {}
-        self._keys: dict[int, list[Hashable] | None] = {}
-        self._error: BaseException | None = None
-        self._round = 0
-        self._local = threading.local()
-        self.rounds = 0
-
-    @property
-    def seconds(self) -> float:
-        return self.inner.seconds
-
-    def join(self, participant: int) -> None:
-        """Bind the calling thread to participant number *participant*."""
-        self._local.index = participant
-
-    def solve_batch(self, requests: Sequence[tuple[HorizonModel, Objective, MPCState]],
-                    keys: Sequence[Hashable] | None = None) -> list[MPCResult]:
-        me = self._local.index
-        with self._cv:
-            self._pending[me] = requests
-            self._keys[me] = None if keys is None else [(me, k) for k in keys]
-            my_round = self._round
-            self._maybe_solve()
-            while self._round == my_round and self._error is None:
-                self._cv.wait()
-            if self._error is not None:
-                raise RuntimeError("lockstep solve failed in another participant") from self._error
-            return self._results.pop(me)
-
-    def leave(self) -> None:
-        """The calling participant has finished its simulation."""
-        with self._cv:
-            self._alive -= 1
-            self._maybe_solve()
-
-    def _maybe_solve(self) -> None:
-        if not self._pending or len(self._pending) < self._alive:
-            return
-        order = sorted(self._pending)
-        flat = [r for k in order for r in self._pending[k]]
-        keyed = all(self._keys.get(k) is not None for k in order)
-        flat_keys = [key for k in order for key in (self._keys[k] or [])] if keyed else None
-        try:
-            out = self.inner.solve_batch(flat, flat_keys)
-        except BaseException as exc:  # propagate to every waiting participant
-            self._error = exc
-            self._cv.notify_all()
-            raise
-        pos = 0
-        for k in order:
-            n = len(self._pending[k])
-            self._results[k] = out[pos: pos + n]
-            pos += n
-        self._pending.clear()
-        self._keys.clear()
-        self._round += 1
-        self.rounds += 1
-        self._cv.notify_all()
-
-
-T = TypeVar("T")
-
-
-def run_lockstep(jobs: Sequence[Callable[[LockstepSolver], T]], inner: FastMPC | None = None) -> list[T]:
-    """Run jobs (each ``job(solver) -> result``, e.g. one simulation with ``solver=solver``) in threads
-    whose MPC solves are batched together by one ``LockstepSolver``; results in job order."""
-    solver = LockstepSolver(inner or FastMPC(), len(jobs))
-    results: list[Any] = [None] * len(jobs)
-    errors: list[BaseException] = []
-
-    def work(k: int) -> None:
-        solver.join(k)
-        try:
-            results[k] = jobs[k](solver)
-        except BaseException as exc:
-            errors.append(exc)
-        finally:
-            solver.leave()
-
-    threads = [threading.Thread(target=work, args=(k,), name=f"lockstep-{k}") for k in range(len(jobs))]
-    for th in threads:
-        th.start()
-    for th in threads:
-        th.join()
-    if errors:
-        raise errors[0]
-    return results
-
-
-# --- solver-free first moves ---------------------------------------------------------------------
-def largest_true(pred: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray, *,
-                 points: int = GRID_POINTS, rounds: int = GRID_ROUNDS) -> np.ndarray:
-    """Per row, the largest u in [lo, hi] found with pred(u) true, for a pred monotone (true, then false).
-
-    pred maps an array of shape (M, K) to booleans of that shape; rows whose pred(lo) is false give
-    NaN. The answer is the lower end of the final bracket, so pred is true there (as evaluated).
-    """
-    lo = np.asarray(lo, dtype=float).copy()
-    hi = np.asarray(hi, dtype=float).copy()
-    ends = pred(np.stack([lo, hi], axis=1))
-    out = np.where(ends[:, 1], hi, np.nan)
-    active = ends[:, 0] & ~ends[:, 1]
-    frac = np.linspace(0.0, 1.0, points)
-    a, b = lo[active], hi[active]
-    for _ in range(rounds):
-        if a.size == 0:
-            break
-        grid = a[:, None] + (b - a)[:, None] * frac[None, :]
-        ok = pred_rows(pred, grid, active)
-        ok[:, 0] = True
-        last = points - 1 - np.argmax(ok[:, ::-1], axis=1)  # last true index (monotone)
-        last = np.minimum(last, points - 2)
-        rows = np.arange(grid.shape[0])
-        a, b = grid[rows, last], grid[rows, last + 1]
-    out[active] = a
-    return out
-
-
-def pred_rows(pred: Callable[[np.ndarray], np.ndarray], grid: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """Apply a row-aligned predicate to the active rows only (``pred`` sees full-height arrays)."""
-    full = np.full((active.shape[0], grid.shape[1]), np.nan)
-    full[active] = grid
-    res = pred(np.where(np.isnan(full), 0.0, full))
-    return np.asarray(res[active], dtype=bool)
-
-
-def largest_true_exact(pred: Callable[[Fraction], bool], lo: Fraction, hi: Fraction, *,
-                       depth: int = EXACT_DEPTH) -> Fraction | None:
-    """The largest u found by exact bisection with pred(u) true (pred monotone); None if pred(lo) fails.
-
-    With enclosures (``ball.Ball`` state), pred(lo) must be decided (``ball.Undecided`` propagates: the replay
-    cannot tell whether any move is allowed); elsewhere an undecided pred counts as false, so the answer
-    is always a u for which pred is known to hold."""
-    if not pred(lo):
-        return None
-    if certainly(lambda: pred(hi)):
-        return hi
-    a, b = lo, hi
-    for _ in range(depth):
-        mid = (a + b) / 2
-        if certainly(lambda: pred(mid)):  # noqa: B023 -- evaluated at once
-            a = mid
-        else:
-            b = mid
-    return a
-
-
-def largest_first_move(model: HorizonModel, v: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
-    """u* per vehicle: the largest feasible first move of MPC (5) (NaN: infeasible); floats, no solver."""
-    if not model.monotone:
-        raise ValueError(f"rule {model.rule_key}: the distance is not monotone in the own speed; use the solver")
-    v, vL, gap = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (v, vL, gap))
-    h = float(model.h)
-    lo = np.maximum(0.0, v + float(model.a_plan) * h)
-    hi = np.minimum(float(model.v_max), v + float(model.a_max) * h)
-    empty = lo > hi
-    hi = np.where(empty, lo, hi)
-
-    lt = model.lead_travel_values(vL[:, None])
-    c0 = model.c0(vL[:, None])
-    g = gap[:, None]
-
-    def ok(u: np.ndarray) -> np.ndarray:
-        return np.asarray(model.first_move_margin_pre(u, g, lt, c0) >= 0)
-
-    out = largest_true(ok, lo, hi)
-    return np.where(empty, np.nan, out)
-
-
-def largest_first_move_exact(model: HorizonModel, v: Fraction, vL: Fraction, gap: Fraction) -> Fraction | None:
-    """u*: the largest first move found exactly feasible (exact bisection); None: MPC (5) infeasible."""
-    if not model.monotone:
-        raise ValueError(f"rule {model.rule_key}: the distance is not monotone in the own speed; use the solver")
-    lo, hi = model.bounds0(Fraction(v))
-    if lo > hi:
-        return None
-
-    def ok(u: Fraction) -> bool:
-        return model.first_move_margin_exact(u, vL, gap) >= 0
-
-    # the float answer as a starting point, accepted only if exactly feasible
-    guess = largest_first_move(model, np.array([float(v)]), np.array([float(vL)]), np.array([float(gap)]))[0]
-    if not np.isnan(guess):
-        cand = hi if float(guess) >= float(hi) else max(lo, min(hi, Fraction(float(guess))))
-        if certainly(lambda: ok(cand)):
-            return cand
-    return largest_true_exact(ok, lo, hi)
-
-
-__all__ = [
-    "KKT_TOL",
-    "CompiledModel",
-    "FastMPC",
-    "LockstepSolver",
-    "ipm_accept",
-    "largest_first_move",
-    "largest_first_move_exact",
-    "largest_true",
-    "largest_true_exact",
-    "run_lockstep",
-]
+__all__ = ["KKT_TOL", "CompiledModel", "FastMPC", "ipm_accept"]

@@ -31,9 +31,7 @@ the targets r_k depend on the state: ``objective_targets`` computes them.
 from __future__ import annotations
 
 import functools
-import math
 import random
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -50,11 +48,7 @@ from ..interpretations import AMBIGUITIES, Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..vocabulary import SYM
-from .status import Outcome, SolveStatus, classify
 
-OBJECTIVES = ("follow", "join", "maintain", "split")
-TABLE1_READING = ("Table I writes (x_{t+kh} - x^Lead_{t+kh} - d)^2, minimised by a follower d metres AHEAD of its "
-                  "leader; implemented: (x^Lead_{t+kh} - x_{t+kh} - d)^2, the gap tending to d (evident intent).")
 SOLVER_TOL = 1e-10
 """Clarabel's gap and feasibility tolerances for both the reference and the fast path."""
 
@@ -318,26 +312,6 @@ def _check_decomposition(model: HorizonModel, samples: int = 3) -> None:
                                      f"claims.horizon_margins at k={k} ({float(mine)} vs {float(ref)})")
 
 
-# --- objectives (Table I) ---------------------------------------------------------------------
-@dataclass(frozen=True)
-class Objective:
-    """A Table I objective: ``kind`` and its constants (alpha: discount per slot; spacing d [m];
-    split_rate: growth of the split target spacing [m/s]; desired_speed for ``follow`` [m/s])."""
-
-    kind: str = "follow"
-    alpha: float = 0.1
-    spacing: float = 2.5
-    split_rate: float = 1.0
-    desired_speed: float | None = None
-
-    def weights(self, horizon: int) -> np.ndarray:
-        """w_k for k = 1..N-1 (the k = 0 term is constant)."""
-        k = np.arange(1, horizon, dtype=float)
-        return np.ones_like(k) if self.kind == "follow" else np.exp(-self.alpha * k)
-
-    def shape_key(self) -> tuple[Any, ...]:
-        return (self.kind == "follow", 0.0 if self.kind == "follow" else self.alpha)
-
 
 @dataclass(frozen=True)
 class MPCState:
@@ -348,143 +322,6 @@ class MPCState:
     gap: float
 
 
-def objective_targets(model: HorizonModel, objective: Objective, state: MPCState) -> np.ndarray:
-    """r_k, k = 1..N-1: the own travel x_{t+kh} - x_t each objective term aims at [m]."""
-    vd = objective.desired_speed if objective.desired_speed is not None else float(model.v_max)
-    return targets_array(model, objective.kind, np.array([state.vL]), np.array([state.gap]), np.array([vd]),
-                         np.array([objective.spacing]), np.array([objective.split_rate]))[0]
-
-
-def targets_array(model: HorizonModel, kind: str, vL: np.ndarray, gap: np.ndarray, desired: np.ndarray,
-                  spacing: np.ndarray, split_rate: np.ndarray) -> np.ndarray:
-    """Vectorised ``objective_targets`` for vehicles sharing one objective kind: shape (M, N-1) [m]."""
-    N, h = model.horizon, float(model.h)
-    k = np.arange(1, N, dtype=float)[None, :]
-    if kind == "follow":
-        return k * h * desired[:, None]
-    lead = model.lead_travel_values(vL)[:, : N - 1]  # x^Lead_{t+kh} - x^Lead_t for k = 1..N-1
-    d = spacing[:, None] + (k * h * split_rate[:, None] if kind == "split" else 0.0)
-    return gap[:, None] + lead - d
-
-
-@dataclass
-class MPCResult:
-    """The answer of one MPC solve: classified status, the plan (speeds u_0..u_{N-1} [m/s]) and its
-    first move, the worst re-checked horizon margin [m] (None if not re-checked) and solve time [s]."""
-
-    status: SolveStatus
-    plan: np.ndarray | None = None
-    first: float | None = None
-    recheck: float | None = None
-    seconds: float = 0.0
-
-    @property
-    def feasible(self) -> bool:
-        return self.status.feasible and self.plan is not None
-
-
-RECHECK_TOL = 1e-7
-"""Float re-check tolerance [m or m/s] for a solver's plan in float mode."""
-
-
-def recheck_plan(model: HorizonModel, plan: np.ndarray, state: MPCState, tol: float = RECHECK_TOL) -> float:
-    """Substitute a plan into every constraint of MPC (5); returns the worst signed slack (>= -tol passes)."""
-    h = float(model.h)
-    lo0, hi0 = model.bounds0(state.v)
-    dv = np.diff(np.concatenate([[plan[0]], plan]))[1:]
-    slack = [plan[0] - lo0, hi0 - plan[0], float(np.min(plan)), float(model.v_max) - float(np.max(plan)),
-             float(np.min(dv - float(model.a_plan) * h)) if len(dv) else math.inf,
-             float(np.min(float(model.a_max) * h - dv)) if len(dv) else math.inf,
-             float(np.min(model.plan_margins(plan, state.vL, state.gap)))]
-    return float(min(slack))
-
-
-def recheck_plans(model: HorizonModel, plans: np.ndarray, v: np.ndarray, vL: np.ndarray,
-                  gap: np.ndarray) -> np.ndarray:
-    """Vectorised ``recheck_plan``: plans (M, N) -> worst signed slack per plan."""
-    h = float(model.h)
-    lo0 = np.maximum(0.0, v + float(model.a_plan) * h)
-    hi0 = np.minimum(float(model.v_max), v + float(model.a_max) * h)
-    worst = np.minimum(plans[:, 0] - lo0, hi0 - plans[:, 0])
-    worst = np.minimum(worst, plans.min(axis=1))
-    worst = np.minimum(worst, float(model.v_max) - plans.max(axis=1))
-    if model.horizon > 1:
-        dv = np.diff(plans, axis=1)
-        worst = np.minimum(worst, (dv - float(model.a_plan) * h).min(axis=1))
-        worst = np.minimum(worst, (float(model.a_max) * h - dv).min(axis=1))
-    return np.minimum(worst, model.plan_margins(plans, vL, gap).min(axis=1))
-
-
-def _finish(model: HorizonModel, status: SolveStatus, plan: np.ndarray | None, state: MPCState,
-            seconds: float) -> MPCResult:
-    if not status.feasible or plan is None:
-        return MPCResult(status, None, None, None, seconds)
-    worst = recheck_plan(model, plan, state)
-    if worst < -RECHECK_TOL:
-        return MPCResult(SolveStatus(Outcome.UNKNOWN, f"recheck-failed({worst:.3g})", status.solver), plan,
-                         float(plan[0]), worst, seconds)
-    return MPCResult(status, plan, float(plan[0]), worst, seconds)
-
-
-# --- the cvxpy reference ----------------------------------------------------------------------
-@dataclass
-class CvxpyMPC:
-    """MPC (5) as a DPP cvxpy problem (compiled once per model and objective shape)."""
-
-    model: HorizonModel
-    objective_key: tuple[Any, ...]
-    problem: Any
-    u: Any
-    params: dict[str, Any]
-
-
-@functools.lru_cache(maxsize=128)
-def _cvxpy_problem(model: HorizonModel, objective_key: tuple[Any, ...], weights: tuple[float, ...]) -> CvxpyMPC:
-    import cvxpy as cp
-
-    N = model.horizon
-    u, cons, params = _cvxpy_constraints(model)
-    target = cp.Parameter(max(N - 1, 1), name="target")
-    if N > 1:
-        travel = cp.hstack([cp.sum(u[:k]) for k in range(1, N)])  # objective scaled by 1/h^2 (same optimiser)
-        obj = cp.sum(cp.multiply(np.array(weights), cp.square(travel - target)))
-    else:
-        obj = cp.Constant(0)
-    problem = cp.Problem(cp.Minimize(obj), cons)
-    return CvxpyMPC(model, objective_key, problem, u, {"target": target, **params})
-
-
-@functools.lru_cache(maxsize=128)
-def _cvxpy_feasibility(model: HorizonModel) -> CvxpyMPC:
-    """MPC (5)'s constraints with a zero objective: a pure feasibility problem (DPP, compiled once)."""
-    import cvxpy as cp
-
-    u, cons, params = _cvxpy_constraints(model)
-    return CvxpyMPC(model, ("feasibility",), cp.Problem(cp.Minimize(cp.Constant(0)), cons), u, params)
-
-
-def _cvxpy_constraints(model: HorizonModel) -> tuple[Any, list[Any], dict[str, Any]]:
-    """The decision speeds and the constraints of MPC (5) with the state as cvxpy Parameters."""
-    import cvxpy as cp
-
-    N, h = model.horizon, float(model.h)
-    P = model.n_pieces
-    u = cp.Variable(N, name="u")
-    lo0 = cp.Parameter(name="lo0")
-    hi0 = cp.Parameter(name="hi0")
-    rhs = [cp.Parameter(N, name=f"rhs{p}") for p in range(P)]  # gap + LT_k - c0_{k,p}
-    cum = cp.cumsum(u) * h
-    cons = [u[0] >= lo0, u[0] <= hi0, u >= 0, u <= float(model.v_max)]
-    if N > 1:
-        du = u[1:] - u[:-1]
-        cons += [du >= float(model.a_plan) * h, du <= float(model.a_max) * h]
-    for p in range(P):
-        c2 = np.array([model.pieces[k][p].c2 for k in range(N)])
-        c1 = np.array([model.pieces[k][p].c1 for k in range(N)])
-        quad = cp.multiply(c2, cp.square(u)) if np.any(c2 > 0) else 0
-        cons.append(cum + quad + cp.multiply(c1, u) <= rhs[p])
-    return u, cons, {"lo0": lo0, "hi0": hi0, **{f"rhs{p}": r for p, r in enumerate(rhs)}}
-
 
 def rhs_values(model: HorizonModel, vL: Any, gap: Any) -> np.ndarray:
     """gap + LT_k(vL) - c0_{k,p}(vL), shape vL.shape + (P, N) [m]."""
@@ -493,148 +330,7 @@ def rhs_values(model: HorizonModel, vL: Any, gap: Any) -> np.ndarray:
     return np.swapaxes(out, -1, -2)
 
 
-def solve_mpc_cvxpy(model: HorizonModel, objective: Objective, state: MPCState) -> MPCResult:
-    """The per-vehicle reference: MPC (5) solved by cvxpy + Clarabel, plan re-checked in floats."""
-    weights = tuple(float(w) for w in objective.weights(model.horizon))
-    prob = _cvxpy_problem(model, objective.shape_key(), weights)
-    targets = objective_targets(model, objective, state)
-    return _solve_prepared(prob, model, state, targets / float(model.h) if len(targets) else np.zeros(1))
-
-
-def _solve_prepared(prob: Any, model: HorizonModel, state: MPCState, target: np.ndarray | None) -> MPCResult:
-    """Set the DPP parameters of *prob* for *state* (and the objective *target*, if any), solve with
-    Clarabel, map the status (``status.classify``) and re-check the plan."""
-    import cvxpy as cp
-
-    lo0, hi0 = model.bounds0(state.v)
-    start = time.perf_counter()
-    if lo0 > hi0:
-        return MPCResult(SolveStatus(Outcome.INFEASIBLE, "empty-speed-range", "bounds"), seconds=0.0)
-    prob.params["lo0"].value = lo0
-    prob.params["hi0"].value = hi0
-    for p, row in enumerate(rhs_values(model, state.vL, state.gap)):
-        prob.params[f"rhs{p}"].value = row
-    if target is not None:
-        prob.params["target"].value = target
-    try:
-        prob.problem.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
-                           tol_feas=SOLVER_TOL)
-        status = classify(prob.problem.status, "cvxpy/clarabel")
-    except cp.error.SolverError as exc:
-        status = SolveStatus(Outcome.UNKNOWN, f"solver-error: {exc}", "cvxpy/clarabel")
-    plan = None if prob.u.value is None else np.asarray(prob.u.value, dtype=float)
-    return _finish(model, status, plan, state, time.perf_counter() - start)
-
-
-def solve_feasibility_cvxpy(model: HorizonModel, state: MPCState) -> MPCResult:
-    """MPC (5) as a pure feasibility problem (zero objective) solved by cvxpy + Clarabel, plan re-checked in
-    floats; the status goes through ``status.classify`` like every other solve."""
-
-    return _solve_prepared(_cvxpy_feasibility(model), model, state, None)
-
-
-# --- MPC (15): the convex (longitudinal, single-lane) part of the lane-change MPC --------------------
-@dataclass(frozen=True, eq=False)
-class LaneChangeModel:
-    """The part of MPC (15) that is a convex program in the own speeds u_0..u_{N-1} along the lane [m/s].
-
-    MPC (15) adds to MPC (5)'s speed bounds two families of horizon constraints: following c^j (the vehicle
-    of C+_I1 chosen by (15)), ``cj`` -- an MPC (5) ``HorizonModel`` for the rule row the caller names (the
-    simulator uses condition (i)'s distance D0 with the lane-change a_min, ``sim.multilane.lane_protocol``),
-    so its constraints are exactly MPC (5)'s; and keeping behind c^l with x_t(c^l) held fixed over the horizon,
-    as printed: ``x_t(c^l) - x_{t+(k+1)h} >= d_s(u_k, a_min)``, i.e. ``h sum_{j<=k} u_j + d_s(u_k) <= gap_l``
-    with d_s the protocol's ``ds`` distance (``cl_pieces``: its convex quadratic pieces in u).
-
-    The unicycle part is *not* in the convex program: eq. (1)'s lateral motion y' = v sin(theta) and the
-    angular velocity omega enter MPC (15) through sin/cos of the heading, which is not convex. The paper builds
-    the angular-velocity region from the velocity region; here the speed u_k is decided first by this convex
-    program (the objective J of (15) involves only y and theta, so the speed is chosen like the single-lane
-    objectives: ``objective``), and the heading/steering profile is then chosen inside the admissible angular
-    region by the simulator (``sim.multilane``, step 5 of its docstring). The speed along the lane is
-    u_k cos(theta) <= u_k, so the constraints on u_k bound the longitudinal travel from above (the safe side).
-    """
-
-    cj: HorizonModel
-    cl_pieces: tuple[Piece, ...]
-    a_cl: Fraction
-
-
-def build_lane_change_model(protocol: Protocol, interp: Interpretation | None, params: Params, horizon: int,
-                            cj_rule_key: str, cls: str = "iv") -> LaneChangeModel:
-    """MPC (15)'s convex part for the c^j rule row *cj_rule_key* (see ``LaneChangeModel``)."""
-    interp = interp or Interpretation()
-    cj = build_model(protocol, cj_rule_key, interp, params, horizon, cls)
-    a_sym = claims.rule_braking(protocol, cj_rule_key)
-    ds = _subs(protocol.call("ds", interp, v=claims.u, a=a_sym), params.subs(cls))
-    return LaneChangeModel(cj, _pieces_of(ds, claims.u, "ds (MPC (15), c^l)"), to_fraction(params.subs(cls)[a_sym]))
-
-
-def solve_lane_change_cvxpy(lc: LaneChangeModel, objective: Objective, state: MPCState, gap_l: float) -> MPCResult:
-    """MPC (15)'s convex part solved by cvxpy + Clarabel: MPC (5) to c^j (``state``) plus the c^l constraints
-    with gap_l = x_t(c^l) - x_t [m]. The plan is re-checked against c^j's margins and the c^l constraints."""
-    import cvxpy as cp
-
-    model = lc.cj
-    N, h = model.horizon, float(model.h)
-    lo0, hi0 = model.bounds0(state.v)
-    if lo0 > hi0:
-        return MPCResult(SolveStatus(Outcome.INFEASIBLE, "empty-speed-range", "bounds"), seconds=0.0)
-    u, cons, params = _cvxpy_constraints(model)
-    params["lo0"].value, params["hi0"].value = lo0, hi0
-    for p, row in enumerate(rhs_values(model, state.vL, state.gap)):
-        params[f"rhs{p}"].value = row
-    cum = cp.cumsum(u) * h
-    for piece in lc.cl_pieces:
-        c0 = float(piece.c0)
-        quad = piece.c2 * cp.square(u) if piece.c2 > 0 else 0
-        cons.append(cum + quad + piece.c1 * u + c0 <= gap_l)
-    targets = objective_targets(model, objective, state)
-    weights = objective.weights(N)
-    obj = (cp.sum(cp.multiply(weights, cp.square(cp.hstack([cp.sum(u[:k]) for k in range(1, N)])
-                                                 - targets / h))) if N > 1 else cp.Constant(0))
-    start = time.perf_counter()
-    prob = cp.Problem(cp.Minimize(obj), cons)
-    try:
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL, tol_feas=SOLVER_TOL)
-        status = classify(prob.status, "cvxpy/clarabel")
-    except cp.error.SolverError as exc:
-        status = SolveStatus(Outcome.UNKNOWN, f"solver-error: {exc}", "cvxpy/clarabel")
-    plan = None if u.value is None else np.asarray(u.value, dtype=float)
-    res = _finish(model, status, plan, state, time.perf_counter() - start)
-    if res.feasible and res.plan is not None:
-        cum_v = np.cumsum(res.plan) * h
-        slack = min(float(np.min(gap_l - cum_v - (p.c2 * res.plan**2 + p.c1 * res.plan + float(p.c0))))
-                    for p in lc.cl_pieces)
-        if slack < -RECHECK_TOL:
-            return MPCResult(SolveStatus(Outcome.UNKNOWN, f"recheck-failed-cl({slack:.3g})", status.solver),
-                             res.plan, res.first, slack, res.seconds)
-    return res
-
-
 def braking_feasible_float(model: HorizonModel, state: MPCState) -> bool:
     """MPC (5) is feasible iff its maximal-braking plan is (valid when ``model.monotone``)."""
     lo0, hi0 = model.bounds0(state.v)
     return lo0 <= hi0 and float(model.first_move_margin(lo0, state.vL, state.gap)) >= 0
-
-
-__all__ = [
-    "OBJECTIVES",
-    "TABLE1_READING",
-    "HorizonModel",
-    "LaneChangeModel",
-    "MPCResult",
-    "MPCState",
-    "Objective",
-    "Piece",
-    "braking_feasible_float",
-    "build_lane_change_model",
-    "build_model",
-    "objective_targets",
-    "recheck_plan",
-    "recheck_plans",
-    "rhs_values",
-    "solve_feasibility_cvxpy",
-    "solve_lane_change_cvxpy",
-    "solve_mpc_cvxpy",
-    "targets_array",
-]
