@@ -25,7 +25,8 @@ import numpy as np
 import numpy.typing as npt
 import sympy as sp
 
-__all__ = ["SpeedRange", "UnicycleState", "speed_bounds", "step_1d", "step_unicycle", "step_unicycle_enclosed"]
+__all__ = ["SpeedRange", "UnicycleState", "speed_bounds", "speed_bounds_steps", "step_1d", "step_unicycle",
+           "step_unicycle_enclosed"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -169,12 +170,21 @@ def speed_bounds(v_prev: Any, a_min: Any, a_max: Any, v_max: Any, h: Any) -> Spe
     inputs, elementwise (``np.maximum`` / ``np.minimum``) when any input is a numpy array.
     The range is empty (lower > upper) only for inputs outside the paper's assumptions.
     """
-    slowest = v_prev + a_min * h
-    fastest = v_prev + a_max * h
-    values = (v_prev, a_min, a_max, v_max, h)
+    return speed_bounds_steps(v_prev, a_min * h, a_max * h, v_max)
+
+
+def speed_bounds_steps(v_prev: Any, down: Any, up: Any, v_max: Any) -> SpeedRange:
+    """Eqs. (3)-(4) with the speed changes of one slot given: down = a_min h, up = a_max h [m/s].
+
+    The engines' float paths pass the products computed exactly and rounded once (``float(a_min * h)``),
+    so every float bound is the same number wherever it is computed.
+    """
+    slowest = v_prev + down
+    fastest = v_prev + up
+    values = (v_prev, down, up, v_max)
     if any(isinstance(value, np.ndarray) for value in values):
         return SpeedRange(np.maximum(0.0, slowest), np.minimum(v_max, fastest))
     if any(isinstance(value, sp.Basic) for value in values):
         return SpeedRange(sp.Max(sp.S.Zero, slowest), sp.Min(v_max, fastest))
-    zero = slowest * 0  # a zero of the inputs' own kind (Fraction(0) for Fractions)
+    zero = 0.0 if isinstance(slowest, float) else slowest * 0  # a zero of the inputs' own kind (Fraction(0))
     return SpeedRange(max(zero, slowest), min(v_max, fastest))

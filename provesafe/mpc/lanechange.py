@@ -26,7 +26,7 @@ class LaneChangeModel:
 
     MPC (15) adds to MPC (5)'s speed bounds two families of horizon constraints: following c^j (the vehicle
     of C+_I1 chosen by (15)), ``cj`` -- an MPC (5) ``HorizonModel`` for the rule row the caller names (the
-    simulator uses condition (i)'s distance D0 with the lane-change a_min, ``sim.multilane.lane_protocol``),
+    simulator uses condition (i)'s distance D0 with the lane-change a_min, ``claims.lane_change.cj_protocol``),
     so its constraints are exactly MPC (5)'s; and keeping behind c^l with x_t(c^l) held fixed over the horizon,
     as printed: ``x_t(c^l) - x_{t+(k+1)h} >= d_s(u_k, a_min)``, i.e. ``h sum_{j<=k} u_j + d_s(u_k) <= gap_l``
     with d_s the protocol's ``ds`` distance (``cl_pieces``: its convex quadratic pieces in u).

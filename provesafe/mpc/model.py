@@ -45,6 +45,7 @@ from ..ball import rmin
 from ..compile import exact_function, numpy_function, to_fraction
 from ..errors import InvalidVariant
 from ..interpretations import AMBIGUITIES, Interpretation
+from ..kinematics import speed_bounds, speed_bounds_steps
 from ..params import Params
 from ..protocol import Protocol
 from ..vocabulary import SYM
@@ -186,8 +187,15 @@ class HorizonModel:
     def bounds0(self, v: Any) -> tuple[Any, Any]:
         """Speed range of the first move, eqs. (3)-(4) with the rule's braking [m/s]."""
         if isinstance(v, Fraction):
-            return max(Fraction(0), v + self.a_plan * self.h), min(self.v_max, v + self.a_max * self.h)
-        return max(0.0, v + float(self.a_plan * self.h)), min(float(self.v_max), v + float(self.a_max * self.h))
+            r = speed_bounds(v, self.a_plan, self.a_max, self.v_max, self.h)
+        else:
+            r = speed_bounds_steps(float(v), self._steps[0], self._steps[1], self._steps[2])
+        return r.lower, r.upper
+
+    @functools.cached_property
+    def _steps(self) -> tuple[float, float, float]:
+        """a_plan h, a_max h (exact products rounded once) and v_max as floats."""
+        return float(self.a_plan * self.h), float(self.a_max * self.h), float(self.v_max)
 
 
 def _vector_fn(exprs: Sequence[sp.Expr], names: Sequence[str]) -> Callable[..., np.ndarray]:

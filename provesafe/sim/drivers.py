@@ -8,10 +8,10 @@ and allows itself the speeds u with
     gap + (w - u) h >= D(u, w)                    (the rule at t+h; distance from the protocol)
 
 The allowed speeds are [lower, u_rule] (D is non-decreasing in own speed; checked through the MPC
-model's monotonicity flag). A pluggable behaviour commands an acceleration inside that range: the
-nominal driver tracks a desired speed; an adversary supplies segments (``Scenario.hv_actions``) or a
-callback (``hv_policy``). If no speed keeps to the rule, the HV brakes maximally and the simulator
-reports an ``hv-rule`` violation.
+model's monotonicity flag). The margin is ``claims.hv_rule_margin``, composed there, not here. A
+pluggable behaviour commands an acceleration inside that range: the nominal driver tracks a desired
+speed; an adversary supplies segments (``Scenario.hv_actions``) or a callback (``hv_policy``). If no
+speed keeps to the rule, the HV brakes maximally and the simulator reports an ``hv-rule`` violation.
 """
 
 from __future__ import annotations
@@ -28,10 +28,11 @@ import sympy as sp
 from .. import claims
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
+from ..kinematics import speed_bounds, speed_bounds_steps
 from ..mpc import build_model, largest_true, largest_true_exact
 from ..params import Params
 from ..protocol import Protocol
-from ..vocabulary import SYM
+from ..setting import Setting
 
 
 @dataclass(frozen=True)
@@ -84,9 +85,10 @@ class HVRule:
     def bounds(self, v: Any) -> tuple[Any, Any]:
         """Physical speed range of the HV for the next slot, eqs. (3)-(4) [m/s]."""
         if isinstance(v, Fraction):
-            return max(Fraction(0), v + self.a_min * self.h), min(self.v_max, v + self.a_max * self.h)
-        return (np.maximum(0.0, v + float(self.a_min * self.h)), np.minimum(float(self.v_max),
-                                                                           v + float(self.a_max * self.h)))
+            r = speed_bounds(v, self.a_min, self.a_max, self.v_max, self.h)
+        else:
+            r = speed_bounds_steps(v, float(self.a_min * self.h), float(self.a_max * self.h), float(self.v_max))
+        return r.lower, r.upper
 
     def max_speed(self, v: np.ndarray, vL: np.ndarray, gap: np.ndarray) -> np.ndarray:
         """u_rule per HV (floats; NaN: not even maximal braking keeps to the rule)."""
@@ -99,26 +101,20 @@ class HVRule:
         return largest_true_exact(lambda u: self.margin_exact(u, vL, gap) >= 0, lo, hi)
 
 
-_RULES: dict[tuple[Any, ...], HVRule] = {}
-
-
 def hv_rule(protocol: Protocol, interp: Interpretation | None, params: Params,
             rule_key: str = "single.hv") -> HVRule:
-    """The HV rule *rule_key* compiled for *params* (cached)."""
-    interp = interp or Interpretation()
-    model = build_model(protocol, rule_key, interp, params, 1, cls="hv")  # monotonicity check + cache key
-    if model.key in _RULES:
-        return _RULES[model.key]
+    """The HV rule *rule_key* (``claims.hv_rule_margin``) compiled for *params*; one per setting."""
+    setting = Setting.of(protocol, params, interp)
+    return setting.compiled("hv-rule", rule_key, build=lambda: _build_hv_rule(setting, rule_key))
+
+
+def _build_hv_rule(setting: Setting, rule_key: str) -> HVRule:
+    protocol, params, interp = setting.protocol, setting.params, setting.interpretation
+    model = build_model(protocol, rule_key, interp, params, 1, cls="hv")  # monotonicity check
     if not model.monotone:
         raise ValueError(f"rule {rule_key}: the distance is not monotone in the own speed")
-    u, vL, gap, h = claims.u, SYM["vL"], SYM["gap"], SYM["h"]
-    a = claims.rule_braking(protocol, rule_key)
-    w = sp.Max(0, vL + a * h)
-    expr = gap + (w - u) * h - claims.initial_distance(protocol, rule_key, interp, speed=u, lead_speed=w)
-    values = params.subs("hv")
-    rule = HVRule(rule_key, expr.xreplace(values), params.h, params.hv.a_min, params.hv.a_max, params.hv.v_max)
-    _RULES[model.key] = rule
-    return rule
+    expr = claims.hv_rule_margin(protocol, rule_key, interp).xreplace(params.subs("hv"))
+    return HVRule(rule_key, expr, params.h, params.hv.a_min, params.hv.a_max, params.hv.v_max)
 
 
 def nominal_accel(v: Any, desired: Any, a_min: Any, a_max: Any, h: Any) -> Any:

@@ -25,7 +25,7 @@ import numpy as np
 from ..ball import Ball, certainly
 from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
-from ..kinematics import step_1d
+from ..kinematics import speed_bounds, step_1d
 from ..mpc import FastMPC, HorizonModel, MPCState, Objective, build_model, largest_first_move, largest_first_move_exact
 from ..params import Params
 from ..protocol import Protocol
@@ -56,21 +56,6 @@ class _Distance:
 
 def _distance(model: HorizonModel) -> _Distance:
     return _Distance(numpy_function(model.distance, ["v", "vL"]), exact_function(model.distance, ["v", "vL"]))
-
-
-_BOUND_FLOATS: dict[int, tuple[HorizonModel, float, float, float]] = {}
-
-
-def _bounds0(model: HorizonModel, v: Any) -> tuple[Any, Any]:
-    """``model.bounds0(v)`` (eqs. (3)-(4) with the rule's braking) [m/s]; for floats with the model's constants
-    converted once (the same float values ``bounds0`` computes on every call)."""
-    if isinstance(v, Fraction):
-        return model.bounds0(v)
-    hit = _BOUND_FLOATS.get(id(model))
-    if hit is None or hit[0] is not model:
-        hit = _BOUND_FLOATS[id(model)] = (model, float(model.a_plan * model.h), float(model.a_max * model.h),
-                                          float(model.v_max))
-    return max(0.0, v + hit[1]), min(hit[3], v + hit[2])
 
 
 _SOLVER = FastMPC()
@@ -167,8 +152,8 @@ def run_single_lane(scenario: Scenario, protocol: Protocol, params: Params, inte
             spec = specs[i]
             if nb.leader[i] is None:
                 vc = params.vehicle(spec.cls)
-                lo = max(num(0), v[i] + num(vc.a_min) * h)
-                hi = min(num(vc.v_max), v[i] + num(vc.a_max) * h)
+                r = speed_bounds(v[i], num(vc.a_min), num(vc.a_max), num(vc.v_max), h)
+                lo, hi = r.lower, r.upper
                 a = accel_at(scenario.leader.get(spec.lane, ()), step)
                 if a is None and spec.cls == "hv":
                     a = _hv_command(scenario, hv_policy, i, step, v[i], None, None, lo, hi, None, exact, params, h)
@@ -290,7 +275,7 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
         if model is None or u[i] is not None:
             continue
         j = nb.leader[i]
-        lo, hi = _bounds0(model, v[i])
+        lo, hi = model.bounds0(v[i])
         gap = x[j] - x[i]
         if lo <= hi:
             m0 = (model.first_move_margin_exact(lo, v[j], gap) if exact
@@ -326,13 +311,13 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
                     # NaN: the braking move is feasible only within the float tolerance; u* is then the
                     # braking move itself (never a NaN speed, which no monitor would catch)
                     upper[i] = (float(r) if np.isfinite(r)
-                                else _bounds0(models[i], v[i])[0])  # type: ignore[arg-type]
+                                else models[i].bounds0(v[i])[0])  # type: ignore[union-attr]
     if iv_move is not None:
         for i in feasible:
             j = nb.leader[i]
             model = models[i]
             assert model is not None
-            lo, _ = _bounds0(model, v[i])
+            lo, _ = model.bounds0(v[i])
             ctx = MoveContext(step, i, keys[i] or "", v[i], v[j], x[j] - x[i], lo, upper[i], exact)
             raw = iv_move(ctx)
             val = Fraction(raw) if exact else float(raw)
@@ -343,7 +328,7 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
         return
     if choice in ("brake", "min-feasible"):
         for i in feasible:
-            u[i] = _bounds0(models[i], v[i])[0]  # type: ignore[arg-type]
+            u[i] = models[i].bounds0(v[i])[0]  # type: ignore[union-attr]
             status[i] = choice
         return
     if choice == "max-feasible":
@@ -374,13 +359,13 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
             # exact check. That is a solver finding, recorded, not an `mpc-infeasible` violation; the IV then
             # applies the braking move, which is feasible.
             counts["unknown" if res.status.outcome.value == "unknown" else "solver-disagrees"] += 1
-            lo, _ = _bounds0(model, v[i])
+            lo, _ = model.bounds0(v[i])
             u[i] = lo
             status[i] = f"{res.status.label}:solver-disagrees:brake"
             continue
         if exact:
             j = nb.leader[i]
-            lo, hi = _bounds0(model, v[i])
+            lo, hi = model.bounds0(v[i])
             first = Fraction(res.first)
             if lo <= first <= hi and certainly(lambda: model.first_move_margin_exact(  # noqa: B023
                     first, v[j], x[j] - x[i]) >= 0):  # noqa: B023
@@ -401,5 +386,5 @@ def _decide_ivs(scenario: Scenario, models: list[HorizonModel | None], objective
                     u[i] = fallback_speed(fallback, v[i], model, params.iv.a_min)
                     status[i] = f"inexact:{fallback}"
         else:
-            u[i] = min(max(res.first, _bounds0(model, v[i])[0]), _bounds0(model, v[i])[1])
+            u[i] = min(max(res.first, model.bounds0(v[i])[0]), model.bounds0(v[i])[1])
             status[i] = "optimal"

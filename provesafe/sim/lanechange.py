@@ -21,17 +21,18 @@ The stepping loop itself is ``provesafe.sim.multilane``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 from ..ball import Ball, Undecided, certainly, real, rmin
-from ..compile import exact_function, to_fraction
+from ..claims import lane_change
+from ..compile import exact_function, numpy_function, to_fraction
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
+from ..setting import Setting
 
 STATES = ("free", "wait", "processing")
 
@@ -98,29 +99,39 @@ class ConditionResult:
     margin: Any
 
 
-_COMPILED: dict[tuple[Any, ...], tuple[Any, tuple[str, ...], Protocol]] = {}
+@dataclass(frozen=True)
+class Compiled:
+    """An expression with the parameters substituted, compiled to an exact evaluator of its arguments."""
+
+    fn: Any
+    names: tuple[str, ...]
+
+    def __call__(self, **args: Any) -> Any:
+        return to_fraction(self.fn(*[real(args[n]) for n in self.names]))
+
+
+def _compile(expr: Any, params: Params, cls: str) -> Compiled:
+    e = expr.xreplace(params.subs(cls))
+    names = tuple(sorted(s.name for s in e.free_symbols))  # type: ignore[attr-defined]
+    return Compiled(exact_function(e, names), names)
 
 
 def condition_function(protocol: Protocol, interp: Interpretation, params: Params,
                        cid: str) -> tuple[Any, tuple[str, ...]]:
     """The right-hand side of condition *cid* (``Protocol.condition_rhs``) with the parameters substituted,
-    compiled to an exact evaluator; returns (fn, argument names). ``T`` [s] stays an argument. Cached."""
-    key = (id(protocol), interp.label(), params, cid)
-    hit = _COMPILED.get(key)
-    if hit is not None and hit[2] is protocol:
-        return hit[0], hit[1]
-    if True:
-        cls = protocol.condition(cid).who
-        expr = protocol.condition_rhs(cid, interp).xreplace(params.subs(cls))
-        names = tuple(sorted(s.name for s in expr.free_symbols))  # type: ignore[attr-defined]
-        fn = exact_function(expr, names)
-        _COMPILED[key] = (fn, names, protocol)  # the protocol is kept: its id cannot be reused
-    return fn, names
+    compiled to an exact evaluator; returns (fn, argument names). ``T`` [s] stays an argument. One per setting."""
+    c = _condition(Setting.of(protocol, params, interp), cid)
+    return c.fn, c.names
+
+
+def _condition(setting: Setting, cid: str) -> Compiled:
+    protocol = setting.protocol
+    return setting.compiled("condition-rhs", cid, build=lambda: _compile(
+        protocol.condition_rhs(cid, setting.interpretation), setting.params, protocol.condition(cid).who))
 
 
 def _rhs(protocol: Protocol, interp: Interpretation, params: Params, cid: str, **args: Any) -> Fraction:
-    fn, names = condition_function(protocol, interp, params, cid)
-    return to_fraction(fn(*[real(args[n]) for n in names]))
+    return _condition(Setting.of(protocol, params, interp), cid)(**args)  # type: ignore[no-any-return]
 
 
 def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, view: LaneView,
@@ -161,13 +172,15 @@ def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, pa
 
 def cj_of(protocol: Protocol, interp: Interpretation, params: Params, X: Sequence[Any], V: Sequence[Any], i: int,
           plus_i1: Iterable[int]) -> int | None:
-    """c^j of MPC (15): argmin over C+_I1 of x(c) - x(c^i) + d_s(v(c), a) (d_s from condition iv.ii's right-hand
-    side, which is d_s(v, a_min)); ties broken by index. None when C+_I1 is empty."""
+    """c^j of MPC (15): argmin over C+_I1 of x(c) - x(c^i) + d_s(v(c), a_min) (``claims.lane_change.cj_choice_key``);
+    ties broken by index. None when C+_I1 is empty."""
     members = sorted(plus_i1)
     if not members:
         return None
-    return min(members, key=lambda c: (real(X[c]) - real(X[i])
-                                       + _rhs(protocol, interp, params, "iv.ii", v=real(V[c])), c))
+    setting = Setting.of(protocol, params, interp)
+    key = setting.compiled("cj-choice", build=lambda: _compile(
+        lane_change.cj_choice_key(protocol, setting.interpretation), params, "iv"))
+    return min(members, key=lambda c: (key(gap=real(X[c]) - real(X[i]), vL=real(V[c])), c))
 
 
 # --- HV rule (multi-lane) -------------------------------------------------------------------
@@ -231,19 +244,26 @@ class LaneTime:
 
 
 def lemma2_time(protocol: Protocol, interp: Interpretation | None, params: Params, v: Any) -> LaneTime:
-    """T for condition (iv) per Lemma 2 at own speed *v* [m/s] (a_min per ``lane.a``)."""
-    interp = interp or Interpretation()
-    a = params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min
+    """T for condition (iv) per Lemma 2 at own speed *v* [m/s] (``claims.lane_change.lemma2``: a_min per
+    ``lane.a``, T per ``lemma2.sign``, eq. (16)'s argument per ``lemma2.cos``)."""
+    setting = Setting.of(protocol, params, interp)
+    lem = setting.compiled("lemma2", build=lambda: _lemma2_compiled(setting))
     v = real(v)
-    reading = interp.get("lemma2.sign")
-    T = v / a if reading == "literal" else -v / a
-    ds = _rhs(protocol, interp, params, "iv.ii", v=v)
-    W = float(params.lane_width)
-    d = float(ds)
-    hyp_width = d > 3 * W / math.sqrt(2)
-    angle = d / float(params.h) if interp.get("lemma2.cos") == "literal" else (3 * W / d if d > 0 else 0.0)
-    hyp16 = d * d * (1 - math.cos(angle)) > 3 * W * W
-    return LaneTime(T, reading, certainly(lambda: T < 0), ds, hyp_width, hyp16)
+    T = lem["T"](v=v)
+    ds = lem["ds"](v=v)
+    hyp_width = lem["width"](v) > 0
+    hyp16 = lem["eq16"](v) > 0
+    return LaneTime(T, setting.reading("lemma2.sign"), certainly(lambda: T < 0), ds, hyp_width, hyp16)
+
+
+def _lemma2_compiled(setting: Setting) -> dict[str, Any]:
+    """T and d_s exact; the two hypotheses in floats (evidence recorded in the trace, never a verdict)."""
+    lem = lane_change.lemma2(setting.protocol, setting.interpretation)
+    subs = setting.params.subs("iv")
+    width = numpy_function(lem.width.xreplace(subs), ["v"])
+    eq16 = numpy_function(lem.eq16.xreplace(subs), ["v"])
+    return {"T": _compile(lem.T, setting.params, "iv"), "ds": _compile(lem.ds, setting.params, "iv"),
+            "width": lambda v: float(width(float(v))), "eq16": lambda v: float(eq16(float(v)))}
 
 
 # --- the independent monitor: lane-change starts checked from a trace -------------------------

@@ -1,7 +1,7 @@
 """Monitors: the named properties of ``api.PROPERTIES``, evaluated on every state of a run.
 
-* ``collision``: unsafe per the ``safe`` reading -- ``positive-gap``: gap <= 0; ``min-gap``:
-  gap < d_min; ``length``: gap <= vehicle_length (point positions, bumper-to-bumper length L);
+* ``collision``: unsafe per the ``safe`` reading (``claims.safety``) -- ``positive-gap``: gap <= 0;
+  ``min-gap``: gap < d_min; ``length``: gap <= vehicle_length (point positions, bumper-to-bumper length L);
 * ``min-gap``: gap < d_min;
 * ``invariant``: gap < the rule distance of the follower (Theorem 1/2's initial condition, with the
   row of the rule table that applies at that moment);
@@ -18,19 +18,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..ball import Undecided
+from ..claims import safety
 from ..interpretations import Interpretation
 from ..params import Params
 from .api import Violation
 
 
 def collision_threshold(interp: Interpretation, params: Params) -> tuple[Any, bool]:
-    """(threshold, strict): the gap is unsafe when gap <= threshold (strict=False) or < (strict=True)."""
-    reading = interp.get("safe")
-    if reading == "min-gap":
-        return params.d_min, True
-    if reading == "length":
-        return params.vehicle_length if params.vehicle_length is not None else 0, False
-    return 0, False
+    """(threshold, strict): the gap is unsafe when gap <= threshold (strict=False) or < (strict=True); the
+    predicate is ``claims.safety.collision`` (the ``safe`` reading is resolved there)."""
+    pred = safety.collision(interp, params)
+    return pred.threshold, pred.strict
 
 
 @dataclass

@@ -52,9 +52,10 @@ per waiting vehicle, the slots each condition failed.
 from __future__ import annotations
 
 import math
+import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
@@ -63,12 +64,15 @@ import numpy as np
 from ..ball import Ball, Undecided, precision, rmax, rmin
 from ..ball import cos as bcos
 from ..ball import sin as bsin
+from ..claims import lane_change
 from ..compile import exact_function, numpy_function, to_fraction
+from ..errors import InvalidVariant
 from ..interpretations import Interpretation
 from ..kinematics import UnicycleState, step_unicycle, step_unicycle_enclosed
 from ..mpc import FastMPC, HorizonModel, Objective, build_model, largest_first_move, largest_true, largest_true_exact
 from ..params import Params
-from ..protocol import Protocol, Rule
+from ..protocol import Protocol
+from ..setting import Setting
 from .api import Scenario, Trace
 from .controllers import IVMove, MoveContext, clamp, fallback_speed
 from .drivers import HVPolicy, HVRule, hv_rule
@@ -123,12 +127,42 @@ class _LaneChange:
 
 @dataclass(eq=False)
 class _FixedObstacle:
-    """MPC (15)'s c^l constraint x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a_min), x_t(c^l) held fixed [m]."""
+    """MPC (15)'s c^l constraint x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a_min), x_t(c^l) held fixed [m], for
+    the plan "first move u, then maximal braking" (``claims.lane_change.cl_first_move_margins``).
+
+    The exact path evaluates the claim itself; the float path is a vectorised form of the same margins (d_s
+    from the claims, the plan max(0, u + k a h)), checked against the claim at exact points when it is built
+    (``build``)."""
 
     ds: Callable[..., Any]
     a: float
     h: float
     N: int
+    exact: Callable[..., Any]
+
+    @classmethod
+    def build(cls, setting: Setting) -> _FixedObstacle:
+        protocol, params, interp = setting.protocol, setting.params, setting.interpretation
+        subs = params.subs("iv")
+        N = params.horizon
+        ds_np = numpy_function(lane_change.ds_lane(protocol, interp).xreplace(subs), ["v"])
+        margins = [m.xreplace(subs) for m in lane_change.cl_first_move_margins(protocol, interp, N).values()]
+        fns = [exact_function(m, ["u", "gap"]) for m in margins]
+        a = subs[lane_change.lane_a(interp)]
+        out = cls(ds_np, float(a), float(params.h), N, lambda u, gap: rmin([to_fraction(f(u, gap)) for f in fns]))
+        out.check()
+        return out
+
+    def check(self, samples: int = 3) -> None:
+        """The float margin equals the claim's at exact points (as ``mpc.model`` checks its decomposition)."""
+        rng = random.Random(4321)
+        for _ in range(samples):
+            uu, gg = Fraction(rng.randint(0, 400), 10), Fraction(rng.randint(0, 2000), 10)
+            ref = self.exact(uu, gg)
+            mine = float(self.margin(np.array([[float(uu)]]), np.array([[float(gg)]]))[0, 0])
+            if abs(mine - float(ref)) > 1e-9 * (1 + abs(float(ref))):
+                raise InvalidVariant(f"internal: MPC (15)'s c^l margins disagree with claims.lane_change ({mine} vs "
+                                     f"{float(ref)} at u={uu}, gap={gg})")
 
     def margin(self, u: np.ndarray, gap: np.ndarray) -> np.ndarray:
         plan = np.maximum(0.0, u[..., None] + np.arange(self.N) * (self.a * self.h))
@@ -139,14 +173,10 @@ class _FixedObstacle:
         g = np.array([[gap]])
         return float(largest_true(lambda u: self.margin(u, g) >= -FLOAT_TOL, np.array([lo]), np.array([hi]))[0])
 
-    def margin_exact(self, ds_exact: Callable[[Any], Any], a: Fraction, h: Fraction, u: Fraction, gap: Any) -> Any:
-        """``margin`` for one first move u, exactly (an enclosure when *gap* is a ``ball.Ball``) [m]."""
-        out, cum = [], Fraction(0)
-        for k in range(self.N):
-            plan = max(Fraction(0), u + k * a * h)
-            cum += plan * h
-            out.append(gap - cum - ds_exact(plan))
-        return rmin(out)
+    def margin_exact(self, u: Fraction, gap: Any) -> Any:
+        """``margin`` for one first move u, exactly: the claim's margins (an enclosure when *gap* is a
+        ``ball.Ball``) [m]."""
+        return self.exact(u, gap)
 
 
 def same_row(protocol: Protocol, key: str) -> str:
@@ -160,21 +190,6 @@ def same_row(protocol: Protocol, key: str) -> str:
         if k != "multi.hv" and (r.distance, r.a) == (rule.distance, rule.a):
             return k
     return key
-
-
-def lane_protocol(protocol: Protocol, interp: Interpretation) -> tuple[Protocol, str]:
-    """(protocol, rule key) of MPC (15)'s c^j constraint: condition (i)'s distance (D0) with the lane-change
-    a_min (``lane.a``). An existing row of the rule table is used when one matches; otherwise the row
-    ``lane.cj`` is added to a copy of *protocol*. No formula is re-typed: the distance is the protocol's."""
-    a_name = "a_i" if interp.get("lane.a") == "iv" else "a_h"
-    cond = protocol.condition("iv.i")
-    for k in sorted(protocol.rules):
-        r = protocol.rules[k]
-        if k != "multi.hv" and (r.distance, r.a) == (cond.distance, a_name):
-            return protocol, k
-    rules = dict(protocol.rules)
-    rules["lane.cj"] = Rule(cond.distance, a_name, "MPC (15): following c^j in C+_I1 during a lane change")
-    return replace(protocol, rules=rules), "lane.cj"
 
 
 def _validate_multilane(scenario: Scenario) -> None:
@@ -241,16 +256,15 @@ class _Run:
                        "solver-disagrees": 0}
         self.fallback = interp.get("infeasible")
         self.N = params.horizon
-        self.lane_a = float(params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min)
-        self.lproto, self.key_j = lane_protocol(protocol, interp)
+        self.setting = setting = Setting.of(protocol, params, interp)
+        self.lproto, self.key_j = lane_change.cj_protocol(protocol, interp)
         self.model_j = build_model(self.lproto, self.key_j, interp, params, self.N, cls="iv")
         self.dist_j = _distance(self.model_j)
-        ds_expr = protocol.condition_rhs("iv.ii", interp).xreplace(params.subs("iv"))
+        ds_expr = lane_change.ds_lane(protocol, interp).xreplace(params.subs("iv"))
         self.ds_np = numpy_function(ds_expr, ["v"])
         ds_ex = exact_function(ds_expr, ["v"])
         self.dist_l: Callable[[Any], Any] = lambda w: to_fraction(ds_ex(w))
-        self.fixed = _FixedObstacle(self.ds_np, self.lane_a, float(self.h), self.N)
-        self.lane_a_exact = params.iv.a_min if interp.get("lane.a") == "iv" else params.hv.a_min
+        self.fixed: _FixedObstacle = setting.compiled("mpc15-cl", build=lambda: _FixedObstacle.build(setting))
         self.interval_from: int | None = None  # exact mode: the first step whose state holds an enclosure
         self.undecided: str | None = None  # exact mode: why the replay stopped early
         self.models: dict[str, HorizonModel] = {}
@@ -507,7 +521,7 @@ class _Run:
             preds.append(lambda w: m.first_move_margin_exact(w, vj, gap_j) >= 0)
         if l_ is not None:
             gap_l = X[l_] - X[i]
-            preds.append(lambda w: self.fixed.margin_exact(self.dist_l, self.lane_a_exact, self.h, w, gap_l) >= 0)
+            preds.append(lambda w: self.fixed.margin_exact(w, gap_l) >= 0)
         upper = hi
         for pred in preds:
             top = largest_true_exact(pred, lo, upper)
@@ -761,4 +775,4 @@ def _separation(run: _Run, i: int, j: int, L: float) -> float:
     return best
 
 
-__all__ = ["CAR_WIDTH", "STEERING", "THETA_MAX", "lane_protocol", "run_multilane", "same_row", "steering_rate"]
+__all__ = ["CAR_WIDTH", "STEERING", "THETA_MAX", "run_multilane", "same_row", "steering_rate"]
