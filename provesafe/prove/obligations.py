@@ -20,6 +20,7 @@ import sympy as sp
 
 from .. import claims as C
 from ..claims import Bound, Claim
+from ..compile import exact_function, to_fraction
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
@@ -65,7 +66,7 @@ class Spec:
 
 
 def _cls(rule_key: str) -> str:
-    return "hv" if rule_key.endswith(".hv") else "iv"
+    return C.rule_class(rule_key)
 
 
 def _sub(claim: Claim, params: Params, cls: str = "iv") -> Claim:
@@ -177,17 +178,13 @@ def _speed_box_1(sym: sp.Symbol) -> list[Bound]:
 
 
 def static_obstacle_claim(protocol: Protocol, rule_key: str, interp: Interpretation, horizon: int) -> Claim:
-    """MPC (15)'s constraint w.r.t. c^l: x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a) for the
-    maximal-braking plan, given condition (ii) x_t(c^l) - x_t >= d_s(v, a) [m]."""
-    a = C.rule_braking(protocol, rule_key)
+    """MPC (15)'s constraints w.r.t. c^l (``claims.lane_change.cl_margins``) for the maximal-braking plan,
+    given condition (ii) as the protocol defines it (``claims.lane_change.condition_margin``) [m]."""
     plan = C.braking_plan(protocol, rule_key, horizon)
-    margins = {}
-    travel: sp.Expr = sp.Integer(0)
-    for k in range(horizon):
-        travel += plan[k] * h
-        margins[f"k={k}"] = gap - travel - protocol.call("ds", interp, v=plan[k], a=a)
-    cons = (*_speed_box_1(v), Bound(gap - protocol.call("ds", interp, v=v, a=a), "condition (ii)"))
-    return Claim("static-obstacle", "", (v, gap), cons, margins, gap_hypothesis=protocol.call("ds", interp, v=v, a=a))
+    margins = C.lane_change.cl_margins(protocol, interp, horizon, plan)
+    cond = C.lane_change.condition_margin(protocol, "iv.ii", interp)
+    cons = (*_speed_box_1(v), Bound(cond, "condition (ii)"))
+    return Claim("static-obstacle", "", (v, gap), cons, margins, gap_hypothesis=gap - cond)
 
 
 def monotone_claim(protocol: Protocol, rule_key: str, interp: Interpretation) -> Claim:
@@ -374,15 +371,12 @@ def _thm3_follow(protocol: Protocol, params: Params, interp: Interpretation) -> 
     return [*_step_parts(protocol, params, interp, rk, "a_h"), _braking_part(protocol, params, interp, rk)]
 
 
-def _lane_rule(interp: Interpretation) -> str:
-    return "single.iv.follower-iv" if interp.get("lane.a") == "iv" else "single.platoon.hv-behind"
-
-
 def _lanechange(protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
-    rk = _lane_rule(interp)
-    parts = [_braking_part(protocol, params, interp, rk)]
-    cl = _sub(static_obstacle_claim(protocol, rk, interp, params.horizon), params)
-    a_name = protocol.rule(rk).a
+    lproto, rk = C.lane_change.cj_protocol(protocol, interp)
+    parts = [_braking_part(lproto, params, interp, rk)]
+    cl = _sub(static_obstacle_claim(lproto, rk, interp, params.horizon), params)
+    a_name = lproto.rule(rk).a
+    cond_ii = exact_function(protocol.condition_rhs("iv.ii", interp).xreplace(params.subs("iv")), ["v"])
 
     def run(pt: dict[str, Fraction]) -> R.ReplayResult:
         a = _a(params, a_name)
@@ -395,7 +389,7 @@ def _lanechange(protocol: Protocol, params: Params, interp: Interpretation) -> l
             if worst is None or m < worst[0]:
                 worst = (m, k)
         assert worst is not None
-        hyp = pt["gap"] - R.distance(protocol, interp, params, "ds", v=pt["v"], a=a)
+        hyp = pt["gap"] - to_fraction(cond_ii(pt["v"]))
         return R.ReplayResult(worst[0] < 0 and hyp >= 0, worst[0], f"c^l constraint at k={worst[1]}", hyp >= 0)
     parts.append(Part("c^l constraint of MPC (15) under condition (ii)", cl, "all", run))
     return parts

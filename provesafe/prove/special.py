@@ -118,12 +118,9 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
 # -- Lemma 2 -----------------------------------------------------------------------------------------
 
 def _lemma2(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
-    v, h, W = SYM["v"], SYM["h"], SYM["W"]
-    a = SYM["a_i"] if interp.get("lane.a") == "iv" else SYM["a_h"]
-    ds = protocol.call("ds", interp, v=v, a=a)
-    arg = ds / h if interp.get("lemma2.cos") == "literal" else ds / (ds ** 2 / (3 * W))
-    cond16 = ds ** 2 * (1 - sp.cos(arg)) - 3 * W ** 2
-    T = v / a if interp.get("lemma2.sign") == "literal" else -v / a
+    v, W = SYM["v"], SYM["W"]
+    lem = C.lane_change.lemma2(protocol, interp)
+    ds, cond16, T = lem.ds, lem.eq16, lem.T
     problems = []
     for label, e in (("eq. (16)", cond16), ("d_s > 3 W/sqrt(2)", ds - 3 * W / sp.sqrt(2)), ("T bound", T)):
         try:
