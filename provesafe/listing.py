@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 from typing import Any
 
 from .catalog import get_protocol
@@ -13,11 +12,26 @@ from .params import DATA_DIR, load_params, shipped_params
 from .protocols import BUILTIN, shipped_variants
 
 
-def _optional(module: str, attr: str) -> Any:
-    try:
-        return getattr(importlib.import_module(module), attr)
-    except (ModuleNotFoundError, AttributeError):
-        return None
+def obligations() -> list[dict[str, Any]]:
+    """Every obligation of ``provesafe prove``: id, the claim, its source in the paper, the readings it may
+    depend on; then the certify claims and the monitored properties of the hunter."""
+    from .certify.margins import CLAIMS, RULE_KEYS, claim_dependencies
+    from .prove.obligations import SPECS
+    from .sim.api import PROPERTIES
+
+    lmk, paper = get_protocol("lmk"), load_params("paper")
+    simulated = [a.id for a in AMBIGUITIES.values() if {"simulate", "hunt"} & set(a.affects)]
+
+    out = [{"id": s.id, "engine": "prove", "claim": s.claim, "source": s.source, "readings": list(s.deps)}
+           for s in SPECS.values()]
+    for claim in CLAIMS:
+        out.append({"id": f"{claim}/<rule>", "engine": "certify", "claim": f"{claim} over the box of states, per "
+                    f"rule row ({', '.join(RULE_KEYS)})", "source": "Theorems 1-2; MPC (5)",
+                    "readings": list(claim_dependencies(lmk, paper, claim, RULE_KEYS[0]))})
+    for prop in PROPERTIES:
+        out.append({"id": f"hunt.{prop}", "engine": "hunt", "claim": f"no scenario violates '{prop}' (searched, "
+                    "never proved)", "source": "Theorems 1-4", "readings": simulated})
+    return out
 
 
 def collect() -> dict[str, Any]:
@@ -33,8 +47,7 @@ def collect() -> dict[str, Any]:
         p = load_params(name)
         params.append({"name": name, "description": p.description, **p.to_dict()})
     grids = sorted(path.stem for path in (DATA_DIR / "grids").glob("*.toml"))
-    obligations = _optional("provesafe.prove.obligations", "OBLIGATION_IDS")
-    scenarios = _optional("provesafe.sim.scenarios", "SCENARIOS")
+    from .sim.scenarios import SCENARIOS
     return {
         "protocols": protocols,
         "interpretations": {a.id: {"passage": a.passage, "question": a.question, "default": a.default,
@@ -42,8 +55,8 @@ def collect() -> dict[str, Any]:
         "params": params,
         "grids": grids,
         "variants": variants,
-        "obligations": list(obligations) if obligations else [],
-        "scenarios": sorted(scenarios) if scenarios else [],
+        "obligations": obligations(),
+        "scenarios": sorted(SCENARIOS),
     }
 
 
@@ -71,8 +84,13 @@ def render(data: dict[str, Any]) -> str:
     lines.append("Variants (shipped):")
     for v in data["variants"]:
         lines.append(f"  {v['name']} (extends {v['extends']}): {v['description']}")
-    if data["obligations"]:
-        lines.append("Obligations: " + ", ".join(data["obligations"]))
+    lines.append("")
+    lines.append("Obligations (id, engine, readings it may depend on; the claim; its source in the paper):")
+    for o in data["obligations"]:
+        readings = ", ".join(o["readings"]) or "none"
+        lines.append(f"  {o['id']}  [{o['engine']}; readings: {readings}]")
+        lines.append(f"      {o['claim']}")
+        lines.append(f"      source: {o['source']}")
     if data["scenarios"]:
         lines.append("Scenarios: " + ", ".join(data["scenarios"]))
     return "\n".join(lines)

@@ -156,6 +156,8 @@ class _Template:
     c2: np.ndarray
     qidx: np.ndarray
     compiled: CompiledModel | None = None
+    key: tuple[Any, ...] = ()
+    """(model number, objective shape): the template's content key in its ``FastMPC``."""
 
     def b_many(self, v: np.ndarray, vL: np.ndarray, gap: np.ndarray, rhs: np.ndarray | None = None) -> np.ndarray:
         """Right-hand sides for M vehicles, shape (M, rows) (rhs: gap + LT_k - c0_{k,p} if already computed)."""
@@ -299,8 +301,7 @@ class FastMPC:
         self._templates: dict[tuple[Any, ...], _Template] = {}
         self._structures: dict[tuple[Any, ...], QCQPStructure] = {}
         self._compiled: dict[int, CompiledModel] = {}
-        self._ids: dict[int, tuple[HorizonModel, int]] = {}
-        self._numbers: dict[tuple[Any, ...], int] = {}
+        self._numbers: dict[str, int] = {}
         self._batches: OrderedDict[tuple[Any, ...], _Batch] = OrderedDict()
         self._cache_size = cache_size
         self.solves = 0
@@ -317,7 +318,7 @@ class FastMPC:
         self.active_set_tries = 0
         self._memory: dict[Hashable, _Warm] = {}
         self._next_memory: dict[Hashable, _Warm] = {}
-        self._shifts: dict[int, np.ndarray] = {}
+        self._shifts: dict[tuple[Any, ...], np.ndarray] = {}
         self._worst = np.zeros(0)
         self._flat: tuple[np.ndarray, np.ndarray] = (np.zeros((3, 0)), np.zeros(0, dtype=int))
 
@@ -335,17 +336,14 @@ class FastMPC:
         if key not in self._templates:
             t = _template(model, objective)
             t.compiled = self.compiled(model)
+            t.key = key
             self._templates[key] = t
         return self._templates[key]
 
     def _canonical(self, model: HorizonModel) -> int:
-        """A small id shared by all models with equal ``model.key`` (the same compiled problem; two
-        threads may build equal models at once)."""
-        hit = self._ids.get(id(model))
-        if hit is None or hit[0] is not model:
-            number = self._numbers.setdefault(model.key, len(self._numbers))
-            hit = self._ids[id(model)] = (model, number)
-        return hit[1]
+        """A small number shared by all models with equal ``model.key`` (the same compiled problem, by content;
+        two threads may build equal models at once)."""
+        return self._numbers.setdefault(model.digest, len(self._numbers))
 
     def compiled(self, model: HorizonModel) -> CompiledModel:
         number = self._canonical(model)
@@ -355,7 +353,7 @@ class FastMPC:
 
     def _batch(self, templates: tuple[_Template, ...], q: np.ndarray, b: np.ndarray,
                tol: float = SOLVER_TOL) -> _Batch:
-        key = (tol, *(id(t) for t in templates))
+        key = (tol, *(t.key for t in templates))
         batch = self._batches.get(key)
         if batch is not None:
             self._batches.move_to_end(key)
@@ -689,7 +687,7 @@ class FastMPC:
         """(m, m) 0/1 matrix: row r of the next slot corresponds to the rows S[r] of this slot (the horizon
         moves by one slot: step k + 1 becomes step k; the first-move bounds come from the Delta-v rows of
         k = 1, the bound rows of k = 1 included)."""
-        key = id(t)
+        key = t.key
         if key not in self._shifts:
             N, P, m = t.model.horizon, t.model.n_pieces, t.n_nonneg
             S = np.zeros((m, m))

@@ -31,6 +31,7 @@ the targets r_k depend on the state: ``objective_targets`` computes them.
 from __future__ import annotations
 
 import functools
+import hashlib
 import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -92,6 +93,12 @@ class HorizonModel:
     distance: sp.Expr
     monotone: bool
     notes: list[str] = field(default_factory=list)
+
+    @functools.cached_property
+    def digest(self) -> str:
+        """A short digest of ``key`` (content: protocol hash, rule, readings, parameters, N, class); a string, so
+        hashing it is cheap (Python caches a string's hash), for the hot caches of the fast path."""
+        return hashlib.sha256(repr(self.key).encode()).hexdigest()[:20]
 
     @property
     def n_pieces(self) -> int:

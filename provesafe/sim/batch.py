@@ -45,6 +45,7 @@ from ..mpc import HorizonModel, build_model
 from ..params import Params
 from ..protocol import Protocol
 from .api import Scenario, Segment
+from .controllers import fallback_speed
 from .drivers import HVRule, hv_rule
 from .monitors import FLOAT_TOL, collision_threshold
 from .world import neighbours, platoon_flags, validate
@@ -165,7 +166,8 @@ def _vector(exprs: Sequence[sp.Expr], names: Sequence[str]) -> Callable[..., np.
     return evaluate
 
 
-_IV_CACHE: dict[tuple[Any, ...], _IVModel] = {}
+_IV_CACHE: dict[str, _IVModel] = {}
+"""Compiled batch forms by the model's content digest (equal models compute the same)."""
 
 
 @dataclass(eq=False)
@@ -182,14 +184,14 @@ class _IVModel:
 
     @classmethod
     def build(cls, model: HorizonModel) -> _IVModel:
-        """Compiled once per model (cached by ``HorizonModel.key``)."""
-        hit = _IV_CACHE.get(model.key)
-        if hit is not None and hit.model is model:
+        """Compiled once per model content (cached by ``HorizonModel.digest``)."""
+        hit = _IV_CACHE.get(model.digest)
+        if hit is not None:
             return hit
         c0 = [p.c0 for row in model.pieces for p in row]
         out = cls(model, numpy_function(model.distance, ["v", "vL"]), _vector([*model.lead_travel, *c0], ["vL"]),
                   float(model.a_plan * model.h), float(model.a_max * model.h), float(model.v_max))
-        _IV_CACHE[model.key] = out
+        _IV_CACHE[model.digest] = out
         return out
 
     def state(self, vL: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -678,10 +680,7 @@ def _hv_accel(hv_acc: dict[int, np.ndarray], i: int, md: int, t: int, v: np.ndar
 
 def _fallback(action: str, v: np.ndarray, model: HorizonModel, params: Params) -> np.ndarray:
     """``controllers.fallback_speed`` for arrays: the speed an IV applies when MPC (5) is infeasible."""
-    if action == "hold":
-        return v
-    a = params.iv.a_min if action == "brake" else model.a_plan
-    return np.maximum(0.0, v + float(a) * float(model.h))
+    return fallback_speed(action, v, model, params.iv.a_min)  # type: ignore[no-any-return]
 
 
 def _opt(x: float) -> float | None:

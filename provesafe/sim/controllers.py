@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+import numpy as np
+
 from ..mpc import HorizonModel
 
 INFEASIBLE_ACTIONS = ("brake", "rule-brake", "hold")
@@ -52,15 +54,17 @@ IVMove = Callable[[MoveContext], Any]
 
 
 def fallback_speed(action: str, v: Any, model: HorizonModel, a_class: Any) -> Any:
-    """The speed an IV applies when its MPC is infeasible, per the ``infeasible`` reading [m/s]."""
-    h = model.h
-    exact = isinstance(v, Fraction)
+    """The speed an IV applies when its MPC is infeasible, per the ``infeasible`` reading [m/s]: the numeric
+    form of ``claims.kinematic.fallback_speed`` (``brake``: max(0, v + a_class h); ``rule-brake``: with the
+    rule's braking; ``hold``: v), for a Fraction, a float or a numpy array of speeds (tests compare the two)."""
     if action == "hold":
-        return v if exact else float(v)
+        return v if isinstance(v, Fraction | np.ndarray) else float(v)
     a = a_class if action == "brake" else model.a_plan
-    if exact:
-        return max(Fraction(0), v + Fraction(a) * h)
-    return max(0.0, float(v) + float(a) * float(h))
+    if isinstance(v, Fraction):
+        return max(Fraction(0), v + Fraction(a) * model.h)
+    if isinstance(v, np.ndarray):
+        return np.maximum(0.0, v + float(a) * float(model.h))
+    return max(0.0, float(v) + float(a) * float(model.h))
 
 
 def clamp(value: Any, lower: Any, upper: Any) -> Any:

@@ -42,6 +42,19 @@ def test_list_json_is_one_object() -> None:
     assert "lmk" == data["protocols"][0]["id"]
 
 
+def test_list_shows_obligations_and_only_real_variants() -> None:
+    """provesafe list names every obligation with its claim, source and readings; test fixtures are not shipped."""
+    data = json.loads(run("list", "--format", "json").stdout)
+    by_id = {o["id"]: o for o in data["obligations"]}
+    assert "Theorem 1" in by_id["thm1.invariance"]["source"]
+    assert "d0.sign" in by_id["thm1.invariance"]["readings"]
+    assert by_id["thm1.invariance"]["claim"]
+    assert {"prove", "certify", "hunt"} == {o["engine"] for o in data["obligations"]}
+    names = {v["name"] for v in data["variants"]}
+    assert "lmk-repaired" in names
+    assert not {n for n in names if n.startswith(("broken-", "hunt-"))}
+
+
 def test_hostile_variant_gets_exit_2_and_a_clear_message(tmp_path: Path) -> None:
     """A hostile variant file: exit 2, one paragraph naming the field, no traceback, nothing executed."""
     bad = tmp_path / "bad.toml"
