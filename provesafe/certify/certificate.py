@@ -14,6 +14,7 @@ exactly, and recomputes the counts and volume fractions.
 
 from __future__ import annotations
 
+import gzip
 import itertools
 import json
 import math
@@ -105,10 +106,13 @@ def load(path: str | Path) -> dict[str, Any]:
     """Read a certificate file (InvalidCertificate when it is not JSON of the right format)."""
     src = str(path)
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        raw = Path(path).read_bytes()
+        if raw[:2] == b"\x1f\x8b":  # a gzip file (reports write their certificates compressed)
+            raw = gzip.decompress(raw)
+        data = json.loads(raw.decode("utf-8"))
     except FileNotFoundError:
         raise InvalidCertificate("the file does not exist", source=src, hint=HINT) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, EOFError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InvalidCertificate(f"is not a readable JSON file ({exc.__class__.__name__})", source=src,
                                  hint=HINT) from None
     _require(isinstance(data, dict), "(top level)", "must be a JSON object", None)

@@ -6,6 +6,7 @@ This is the only place that knows the engines' entry points; the report and audi
 
 from __future__ import annotations
 
+import gzip
 import json
 import shutil
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from typing import Any
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
-from ..verdict import write_json_atomic
+from ..verdict import write_atomic, write_json_atomic
 from .render import Figure, Section
 from .settings import Settings
 from .verdicts import Row, rows_from
@@ -67,8 +68,8 @@ def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | N
                      keep_cells=True)
     cert = certificate(result)
     result.meta.pop("_outcomes", None)
-    cert_rel = f"certify/{params.name}.certificate.json"
-    write_json_atomic(root / cert_rel, cert)
+    cert_rel = f"certify/{params.name}.certificate.json.gz"
+    write_atomic(root / cert_rel, gzip.compress(json.dumps(cert, sort_keys=False).encode("utf-8"), mtime=0))
     figures = [Figure(Path(path).relative_to(root).as_posix(),
                       "certify: braking-feasible verdict and margin lower bound over (v, vL) at the boundary gap")
                for path in heatmaps(cert, root / "figures")]

@@ -52,7 +52,6 @@ per waiting vehicle, the slots each condition failed.
 from __future__ import annotations
 
 import math
-import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -61,15 +60,12 @@ from typing import Any
 
 import numpy as np
 
-from ..ball import Ball, Undecided, precision, rmax, rmin
-from ..ball import cos as bcos
-from ..ball import sin as bsin
+from ..ball import Ball, Undecided, precision, rmin
 from ..claims import lane_change
 from ..compile import exact_function, numpy_function, to_fraction
-from ..errors import InvalidVariant
 from ..interpretations import Interpretation
 from ..kinematics import UnicycleState, step_unicycle, step_unicycle_enclosed
-from ..mpc import FastMPC, HorizonModel, Objective, build_model, largest_first_move, largest_true, largest_true_exact
+from ..mpc import FastMPC, HorizonModel, Objective, build_model, largest_first_move, largest_true_exact
 from ..params import Params
 from ..protocol import Protocol
 from ..setting import Setting
@@ -77,6 +73,7 @@ from .api import Scenario, Trace
 from .controllers import IVMove, MoveContext, clamp, fallback_speed
 from .drivers import HVPolicy, HVRule, hv_rule
 from .engine import DEFAULT_ALPHA, DEFAULT_SPACING, _decide_ivs, _Distance, _distance, _hv_command, shared_solver
+from .footprint import separation, separation_exact
 from .lanechange import (
     LaneView,
     SafetySets,
@@ -89,30 +86,9 @@ from .lanechange import (
     safety_sets,
 )
 from .monitors import FLOAT_TOL, Tracker, collision_threshold
+from .mpc15 import FixedObstacle
+from .steering import CAR_WIDTH, CAR_WIDTH_EXACT, STEERING, THETA_MAX, THETA_TOL, Y_TOL, steering_rate
 from .world import InvalidScenario, accel_at, validate
-
-THETA_MAX = math.pi / 8
-"""theta_max = -theta_min [rad] of MPC (15)'s heading constraint (our choice; the paper gives none)."""
-CAR_WIDTH = 1.8
-"""Vehicle width [m] for footprints and lane occupancy."""
-CAR_WIDTH_EXACT = Fraction(9, 5)
-"""CAR_WIDTH as an exact rational (the exact replay)."""
-Y_SCALE = 1.5
-TAU = 0.15
-OMEGA_MAX = 0.6
-Y_TOL = 0.05
-THETA_TOL = 0.01
-STEERING = (f"theta_ref = (pi/8) tanh((Y - y)/{Y_SCALE} m); omega = (theta_ref - theta)/{TAU} s clipped to "
-            f"|omega| <= {OMEGA_MAX} rad/s and theta in [-pi/8, pi/8]; done when |y - Y| < {Y_TOL} m and "
-            f"|theta| < {THETA_TOL} rad")
-
-
-def steering_rate(y: float, theta: float, target_y: float, h: float) -> float:
-    """The turn rate omega [rad/s] of the steering profile (module docstring, item 5)."""
-    ref = THETA_MAX * math.tanh((target_y - y) / Y_SCALE)
-    omega = max(-OMEGA_MAX, min(OMEGA_MAX, (ref - theta) / TAU))
-    lo, hi = (-THETA_MAX - theta) / h, (THETA_MAX - theta) / h
-    return max(lo, min(hi, omega))
 
 
 @dataclass
@@ -123,60 +99,6 @@ class _LaneChange:
     sets: SafetySets
     record: int
     plus_h_now: frozenset[int]
-
-
-@dataclass(eq=False)
-class _FixedObstacle:
-    """MPC (15)'s c^l constraint x_t(c^l) - x_{t+(k+1)h} >= d_s(v_{t+kh}, a_min), x_t(c^l) held fixed [m], for
-    the plan "first move u, then maximal braking" (``claims.lane_change.cl_first_move_margins``).
-
-    The exact path evaluates the claim itself; the float path is a vectorised form of the same margins (d_s
-    from the claims, the plan max(0, u + k a h)), checked against the claim at exact points when it is built
-    (``build``)."""
-
-    ds: Callable[..., Any]
-    a: float
-    h: float
-    N: int
-    exact: Callable[..., Any]
-
-    @classmethod
-    def build(cls, setting: Setting) -> _FixedObstacle:
-        protocol, params, interp = setting.protocol, setting.params, setting.interpretation
-        subs = params.subs("iv")
-        N = params.horizon
-        ds_np = numpy_function(lane_change.ds_lane(protocol, interp).xreplace(subs), ["v"])
-        margins = [m.xreplace(subs) for m in lane_change.cl_first_move_margins(protocol, interp, N).values()]
-        fns = [exact_function(m, ["u", "gap"]) for m in margins]
-        a = subs[lane_change.lane_a(interp)]
-        out = cls(ds_np, float(a), float(params.h), N, lambda u, gap: rmin([to_fraction(f(u, gap)) for f in fns]))
-        out.check()
-        return out
-
-    def check(self, samples: int = 3) -> None:
-        """The float margin equals the claim's at exact points (as ``mpc.model`` checks its decomposition)."""
-        rng = random.Random(4321)
-        for _ in range(samples):
-            uu, gg = Fraction(rng.randint(0, 400), 10), Fraction(rng.randint(0, 2000), 10)
-            ref = self.exact(uu, gg)
-            mine = float(self.margin(np.array([[float(uu)]]), np.array([[float(gg)]]))[0, 0])
-            if abs(mine - float(ref)) > 1e-9 * (1 + abs(float(ref))):
-                raise InvalidVariant(f"internal: MPC (15)'s c^l margins disagree with claims.lane_change ({mine} vs "
-                                     f"{float(ref)} at u={uu}, gap={gg})")
-
-    def margin(self, u: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        plan = np.maximum(0.0, u[..., None] + np.arange(self.N) * (self.a * self.h))
-        cum = np.cumsum(plan, axis=-1) * self.h
-        return (gap[..., None] - cum - np.asarray(self.ds(plan), dtype=float)).min(axis=-1)
-
-    def largest(self, lo: float, hi: float, gap: float) -> float:
-        g = np.array([[gap]])
-        return float(largest_true(lambda u: self.margin(u, g) >= -FLOAT_TOL, np.array([lo]), np.array([hi]))[0])
-
-    def margin_exact(self, u: Fraction, gap: Any) -> Any:
-        """``margin`` for one first move u, exactly: the claim's margins (an enclosure when *gap* is a
-        ``ball.Ball``) [m]."""
-        return self.exact(u, gap)
 
 
 def same_row(protocol: Protocol, key: str) -> str:
@@ -264,7 +186,7 @@ class _Run:
         self.ds_np = numpy_function(ds_expr, ["v"])
         ds_ex = exact_function(ds_expr, ["v"])
         self.dist_l: Callable[[Any], Any] = lambda w: to_fraction(ds_ex(w))
-        self.fixed: _FixedObstacle = setting.compiled("mpc15-cl", build=lambda: _FixedObstacle.build(setting))
+        self.fixed: FixedObstacle = setting.compiled("mpc15-cl", build=lambda: FixedObstacle.build(setting))
         self.interval_from: int | None = None  # exact mode: the first step whose state holds an enclosure
         self.undecided: str | None = None  # exact mode: why the replay stopped early
         self.models: dict[str, HorizonModel] = {}
@@ -576,7 +498,7 @@ class _Run:
                 if shared:
                     gapm[i] = rmin(gapm[i], dx - d_min)
                 if reading == "length":
-                    sep = _separation_exact(self, i, j, L) if self.exact else _separation(self, i, j, L)
+                    sep = separation_exact(self, i, j, L) if self.exact else separation(self, i, j, L)
                     col[i] = rmin(col[i], sep)
                 elif shared:
                     col[i] = rmin(col[i], dx - thr)
@@ -736,43 +658,6 @@ class _Leaders:
     """The followed vehicle of each IV this slot, in the shape ``engine._decide_ivs`` reads (``.leader``)."""
 
     leader: tuple[int | None, ...]
-
-
-def _separation_exact(run: _Run, i: int, j: int, L: Fraction) -> Any:
-    """``_separation`` in exact arithmetic: exact rationals while both headings are 0 (then it is the larger of
-    the gaps along x and along y of the two axis-aligned rectangles), enclosures once a heading has turned [m].
-    The axes are (cos, sin) pairs of the headings, unit vectors in exact arithmetic."""
-    half_l, half_w = L / 2, CAR_WIDTH_EXACT / 2
-    frames: list[Any] = []
-    for k in (i, j):
-        c, s = bcos(run.theta[k]), bsin(run.theta[k])
-        frames.append(((run.x[k] - half_l * c, run.y[k] - half_l * s), ((c, s), (-s, c))))
-    (ci, ai), (cj, aj) = frames
-    seps = []
-    for ax in (*ai, *aj):
-        ri = abs(ai[0][0] * ax[0] + ai[0][1] * ax[1]) * half_l + abs(ai[1][0] * ax[0] + ai[1][1] * ax[1]) * half_w
-        rj = abs(aj[0][0] * ax[0] + aj[0][1] * ax[1]) * half_l + abs(aj[1][0] * ax[0] + aj[1][1] * ax[1]) * half_w
-        seps.append(abs((ci[0] - cj[0]) * ax[0] + (ci[1] - cj[1]) * ax[1]) - ri - rj)
-    return rmax(seps)
-
-
-def _corners(x: float, y: float, th: float, L: float) -> tuple[np.ndarray, np.ndarray]:
-    c, s = math.cos(th), math.sin(th)
-    centre = np.array([x - L / 2 * c, y - L / 2 * s])
-    return centre, np.array([[c, s], [-s, c]])
-
-
-def _separation(run: _Run, i: int, j: int, L: float) -> float:
-    """Separating-axis distance of two rotated L x CAR_WIDTH footprints [m]: > 0 separated, <= 0 overlapping."""
-    ci, ai = _corners(run.x[i], run.y[i], run.theta[i], L)
-    cj, aj = _corners(run.x[j], run.y[j], run.theta[j], L)
-    half = np.array([L / 2, CAR_WIDTH / 2])
-    best = -math.inf
-    for axis in (*ai, *aj):
-        ri = float(np.abs(ai @ axis) @ half)
-        rj = float(np.abs(aj @ axis) @ half)
-        best = max(best, abs(float((ci - cj) @ axis)) - ri - rj)
-    return best
 
 
 __all__ = ["CAR_WIDTH", "STEERING", "THETA_MAX", "run_multilane", "same_row", "steering_rate"]

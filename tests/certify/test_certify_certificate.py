@@ -62,3 +62,14 @@ def test_malformed_certificate_is_refused(tmp_path):
     path.write_text("{not json")
     with pytest.raises(InvalidCertificate):
         check_file(path)
+
+
+def test_a_gzip_certificate_loads_like_the_json(cert, tmp_path):
+    """Reports write certificates gzip-compressed; ``load`` reads them as the plain JSON."""
+    import gzip
+
+    plain, packed = tmp_path / "c.certificate.json", tmp_path / "c.certificate.json.gz"
+    text = json.dumps(cert)
+    plain.write_text(text)
+    packed.write_bytes(gzip.compress(text.encode(), mtime=0))
+    assert load(plain) == load(packed)

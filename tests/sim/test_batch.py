@@ -14,9 +14,10 @@ from hypothesis import strategies as st
 from provesafe import Interpretation, get_protocol, load_params
 from provesafe.hunt.strategies import RandomChooser, ScenarioSpace
 from provesafe.mpc import largest_true
+from provesafe.mpc.batched import largest_feasible
 from provesafe.sim import run
 from provesafe.sim.api import Scenario, Segment, VehicleSpec
-from provesafe.sim.batch import largest_feasible, run_batch, supports, unsupported_reason
+from provesafe.sim.batch import run_batch, supports, unsupported_reason
 
 PAPER = load_params("paper")
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "variants"
@@ -143,10 +144,10 @@ def test_largest_feasible_matches_grid_search() -> None:
 def test_closed_form_root_gives_the_grid_search_answer() -> None:
     """With the closed-form u*, the batch search returns the grid search's first move bit for bit."""
     from provesafe.mpc import build_model, largest_first_move
-    from provesafe.sim.batch import _IVModel
+    from provesafe.mpc.batched import IVModelBatch
 
     for key in ("single.iv.follower-iv", "single.iv.follower-hv"):
-        ivm = _IVModel.build(build_model(LMK, key, None, PAPER, PAPER.horizon, cls="iv"))
+        ivm = IVModelBatch.build(build_model(LMK, key, None, PAPER, PAPER.horizon, cls="iv"))
         rng = np.random.default_rng(5)
         v, vL = rng.uniform(0, 42, 400), rng.uniform(0, 42, 400)
         gap = np.asarray(ivm.distance(v, vL), dtype=float) + rng.uniform(-1, 2, 400)

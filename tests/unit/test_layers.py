@@ -66,10 +66,7 @@ def _graph() -> dict[str, set[str]]:
 
 def _layer(module: str) -> tuple[int, str]:
     parts = module.split(".")
-    if module == "provesafe":
-        top = "__init__"
-    else:
-        top = parts[1]
+    top = "__init__" if module == "provesafe" else parts[1]
     if parts[-1] in CLI_MODULES:
         return len(LAYERS) - 1, "cli"
     for rank, (name, members) in enumerate(LAYERS):

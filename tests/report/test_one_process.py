@@ -1,0 +1,54 @@
+"""A report's stages give the same output in one process, after other work, as in a fresh process.
+
+The engines keep compiled forms per setting, keyed by content (``provesafe.setting``), never by object identity,
+so what ran before a stage in the same process cannot change its result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from provesafe.catalog import get_protocol
+from provesafe.params import load_params
+from provesafe.report.settings import Settings
+from provesafe.report.stages import run_stage
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURE = ROOT / "tests" / "fixtures" / "variants" / "hunt-broken-no-quadratic.toml"
+SETTINGS = Settings(seed=3, hunt_examples=6, stages=("hunt",), workers=1)
+
+CHILD = """
+import json, sys
+from pathlib import Path
+from provesafe.catalog import get_protocol
+from provesafe.params import load_params
+from provesafe.report.settings import Settings
+from provesafe.report.stages import run_stage
+out = run_stage("hunt", get_protocol("lmk"), load_params("paper"), None,
+                Settings(seed=3, hunt_examples=6, stages=("hunt",), workers=1), Path(sys.argv[1]))
+print(json.dumps([r.to_dict() for r in out.rows]))
+"""
+
+
+def _rows(outcome: object) -> list[dict[str, object]]:
+    return [r.to_dict() for r in outcome.rows]  # type: ignore[attr-defined]
+
+
+def test_hunt_stage_in_one_process_equals_a_fresh_process(tmp_path: Path) -> None:
+    """The hunt stage after a hunt of another protocol and a short simulation, in this process, gives the rows
+    the same stage gives in a fresh interpreter."""
+    from provesafe.sim import scenarios
+
+    params = load_params("paper")
+    run_stage("hunt", get_protocol(str(FIXTURE)), params, None, SETTINGS, tmp_path / "other")
+    scenarios.run_named("two-vehicle", get_protocol("lmk"), params, None, short=True, out_dir=tmp_path / "figs")
+    here = _rows(run_stage("hunt", get_protocol("lmk"), params, None, SETTINGS, tmp_path / "here"))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    child = subprocess.run([sys.executable, "-c", CHILD, str(tmp_path / "fresh")], capture_output=True, text=True,
+                           timeout=600, env=env, check=True)
+    fresh = json.loads(child.stdout.strip().splitlines()[-1])
+    assert fresh == here
