@@ -35,7 +35,7 @@ class ProvesafeError(Exception):
         if self.source:
             where.append(f"{self.kind} {self.source!r}")
         if self.field:
-            shown = repr(self.value) if self.value is not None else ""
+            shown = _shown(self.value) if self.value is not None else ""
             where.append(f"key {self.field}" + (f" = {_clip(shown)}" if shown else ""))
         if where:
             parts.append(", ".join(where) + ":")
@@ -46,6 +46,16 @@ class ProvesafeError(Exception):
         return text
 
     kind = "input"
+
+
+def _shown(value: Any) -> str:
+    """repr of a value for a message, safe for any value (a huge integer cannot be converted to text)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 1000:
+        return f"<an integer of about {int(value.bit_length() * 0.30103)} digits>"
+    try:
+        return repr(value)
+    except (ValueError, RecursionError):
+        return f"<a {type(value).__name__} that cannot be shown>"
 
 
 def _clip(text: str, limit: int = 120) -> str:

@@ -19,6 +19,7 @@ from typing import Any
 import sympy as sp
 
 from .errors import InvalidParams, did_you_mean
+from .safeio import MAX_DIGITS, MAX_RATIONAL_DIGITS, decimal_problem, int_problem, safe_component
 from .vocabulary import SYM
 
 _RATIONAL_TEXT = re.compile(r"^\s*[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(\s*/\s*\d+)?\s*$")
@@ -27,6 +28,7 @@ TOP_KEYS = ("name", "description", "h", "d_min", "horizon", "lane_width", "vehic
 CLASS_KEYS = ("a_min", "a_max", "v_max")
 REQUIRED_TOP = ("h", "d_min", "horizon", "lane_width", "iv", "hv")
 HINT = "See docs/formats.md#params."
+MAX_TOML_BYTES = 200_000
 
 
 @dataclass(frozen=True)
@@ -116,36 +118,58 @@ def fstr(x: Fraction | int) -> str:
 
 
 def parse_rational(value: Any, *, field: str, source: str | None) -> Fraction:
-    """An exact number from a TOML value (int, decimal, or a ``"p/q"`` string)."""
+    """An exact number from a TOML value (int, decimal, or a ``"p/q"`` string).
+
+    Sizes are bounded before any arithmetic (``safeio.MAX_DIGITS`` digits, decimal exponents within
+    +-``safeio.MAX_EXPONENT``): ``1e999999999`` would otherwise build a billion-digit integer and hang.
+    """
     if isinstance(value, bool):
         raise InvalidParams("must be a number, not a boolean", source=source, field=field, value=value,
                             hint=HINT)
     if isinstance(value, int):
+        problem = int_problem(value)
+        if problem:
+            raise InvalidParams(problem, source=source, field=field, value=_short(value), hint=HINT)
         return Fraction(value)
     if isinstance(value, decimal.Decimal):
-        if not value.is_finite():
-            raise InvalidParams("must be a finite number", source=source, field=field, value=str(value),
-                                hint=HINT)
+        problem = decimal_problem(value)
+        if problem:
+            raise InvalidParams(problem, source=source, field=field, value=_short(value), hint=HINT)
         return Fraction(value)
     if isinstance(value, float):  # only from callers that bypass TOML
         if value != value or value in (float("inf"), float("-inf")):
             raise InvalidParams("must be a finite number", source=source, field=field, value=value, hint=HINT)
-        return Fraction(decimal.Decimal(repr(value)))
+        return parse_rational(decimal.Decimal(repr(value)), field=field, source=source)
     if isinstance(value, Fraction):
+        for part in (value.numerator, value.denominator):
+            problem = int_problem(part, MAX_RATIONAL_DIGITS)
+            if problem:
+                raise InvalidParams(f"the exact value {problem}", source=source, field=field, value=None,
+                                    hint=HINT)
         return value
-    if isinstance(value, str) and _RATIONAL_TEXT.match(value):
+    if isinstance(value, str) and len(value) <= 2 * MAX_DIGITS + 20 and _RATIONAL_TEXT.match(value):
         try:
             text = value.replace(" ", "")
             if "/" in text:
                 num, den = text.split("/")
-                if Fraction(den) == 0:
+                q = parse_rational(decimal.Decimal(den), field=field, source=source)
+                if q == 0:
                     raise ZeroDivisionError
-                return Fraction(decimal.Decimal(num)) / Fraction(den)
-            return Fraction(decimal.Decimal(text))
+                return parse_rational(decimal.Decimal(num), field=field, source=source) / q
+            return parse_rational(decimal.Decimal(text), field=field, source=source)
         except (ZeroDivisionError, decimal.InvalidOperation, ValueError):
             pass
     raise InvalidParams("must be a finite number (e.g. 0.01, 2, or \"1/100\")", source=source, field=field,
-                        value=value, hint=HINT)
+                        value=_short(value), hint=HINT)
+
+
+def _short(value: Any) -> Any:
+    """A value for an error message without converting a huge number to text."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 400:
+        return f"<an integer of about {int(value.bit_length() * 0.30103)} digits>"
+    if isinstance(value, decimal.Decimal) and value.is_finite() and len(value.as_tuple().digits) > 60:
+        return f"<a number of {len(value.as_tuple().digits)} digits>"
+    return value
 
 
 def _check_keys(table: Mapping[str, Any], valid: Iterable[str], *, prefix: str, source: str | None) -> None:
@@ -157,35 +181,76 @@ def _check_keys(table: Mapping[str, Any], valid: Iterable[str], *, prefix: str, 
                                 hint=did_you_mean(key, valid))
 
 
+RANGES: dict[str, tuple[Fraction, Fraction, bool, str]] = {
+    # key: (lower, upper, lower bound excluded, why); every bound is a sanity bound, far from any real vehicle
+    "h": (Fraction(1, 10**6), Fraction(10), False,
+          "a sampling period below 1 microsecond makes exact rationals explode and the MPC horizon shorter than "
+          "any actuator; above 10 s the sampled model is no longer a controller"),
+    "d_min": (Fraction(0), Fraction(1000), False, "a minimal gap beyond 1 km is not a following distance"),
+    "lane_width": (Fraction(0), Fraction(100), True, "a lane is narrower than 100 m"),
+    "vehicle_length": (Fraction(0), Fraction(100), False, "a vehicle is shorter than 100 m"),
+    "a_min": (Fraction(-100), Fraction(0), False,
+              "braking harder than 100 m/s^2 (about 10 g) is beyond any road vehicle"),
+    "a_max": (Fraction(0), Fraction(100), True, "accelerating faster than 100 m/s^2 is beyond any road vehicle"),
+    "v_max": (Fraction(0), Fraction(1000), True, "1000 m/s is three times the speed of sound"),
+}
+"""Sane parameter ranges (docs/formats.md#params): values outside are rejected at parse time with the reason,
+so that no engine meets a value that overflows a float or makes exact arithmetic crawl."""
+
+
+def _in_range(value: Fraction, key: str, field: str, src: str | None) -> None:
+    lo, hi, open_lo, why = RANGES[key]
+    if value > hi or value < lo or (open_lo and value == lo):
+        shown = f"({fstr(lo)}, {fstr(hi)}]" if open_lo else f"[{fstr(lo)}, {fstr(hi)}]"
+        raise InvalidParams(f"is outside the sane range {shown} ({why})", source=src, field=field,
+                            value=_value_text(value), hint=HINT)
+
+
+def _value_text(x: Fraction) -> str:
+    text = fstr(x)
+    return text if len(text) <= 40 else f"{float(x):.6g}"
+
+
 def validate(p: Params) -> None:
     """Physical sanity of a parameter set (raises InvalidParams naming the key)."""
     src = p.source
+    if not safe_component(p.name):
+        raise InvalidParams("must be a short name of letters, digits, '_', '-' or '.', starting with a letter or "
+                            "digit, without '..' (it becomes part of file names)", source=src, field="name",
+                            value=p.name, hint=HINT)
     if p.h <= 0:
         raise InvalidParams("the sampling period must be positive (s), e.g. h = 0.01", source=src, field="h",
-                            value=fstr(p.h))
+                            value=_value_text(p.h))
+    _in_range(p.h, "h", "h", src)
     if p.d_min < 0:
         raise InvalidParams("the minimal gap must be >= 0 (m), e.g. d_min = 2", source=src, field="d_min",
-                            value=fstr(p.d_min))
+                            value=_value_text(p.d_min))
+    _in_range(p.d_min, "d_min", "d_min", src)
     if p.horizon < 1 or p.horizon > 200:
         raise InvalidParams("the MPC horizon must be a whole number of slots from 1 to 200, e.g. horizon = 10",
                             source=src, field="horizon", value=p.horizon)
     if p.lane_width <= 0:
         raise InvalidParams("the lane width must be positive (m), e.g. lane_width = 3.7", source=src,
-                            field="lane_width", value=fstr(p.lane_width))
+                            field="lane_width", value=_value_text(p.lane_width))
+    _in_range(p.lane_width, "lane_width", "lane_width", src)
     if p.vehicle_length is not None and p.vehicle_length < 0:
         raise InvalidParams("the vehicle length must be >= 0 (m), e.g. vehicle_length = 4.5", source=src,
-                            field="vehicle_length", value=fstr(p.vehicle_length))
+                            field="vehicle_length", value=_value_text(p.vehicle_length))
+    if p.vehicle_length is not None:
+        _in_range(p.vehicle_length, "vehicle_length", "vehicle_length", src)
     for cls in ("iv", "hv"):
         vc = p.vehicle(cls)
         if vc.a_min >= 0:
             raise InvalidParams("the most rapid deceleration must be negative (m/s^2), e.g. a_min = -8.0",
-                                source=src, field=f"{cls}.a_min", value=fstr(vc.a_min))
+                                source=src, field=f"{cls}.a_min", value=_value_text(vc.a_min))
         if vc.a_max <= 0:
             raise InvalidParams("the maximal acceleration must be positive (m/s^2), e.g. a_max = 4.0",
-                                source=src, field=f"{cls}.a_max", value=fstr(vc.a_max))
+                                source=src, field=f"{cls}.a_max", value=_value_text(vc.a_max))
         if vc.v_max <= 0:
             raise InvalidParams("the maximal speed must be positive (m/s), e.g. v_max = 42.0", source=src,
-                                field=f"{cls}.v_max", value=fstr(vc.v_max))
+                                field=f"{cls}.v_max", value=_value_text(vc.v_max))
+        for key in CLASS_KEYS:
+            _in_range(getattr(vc, key), key, f"{cls}.{key}", src)
     if not p.iv.a_min < p.hv.a_min:
         raise InvalidParams(
             f"IVs must brake harder than HVs (the paper assumes a^i_min < a^h_min), but iv.a_min = "
@@ -195,7 +260,8 @@ def validate(p: Params) -> None:
 
 def _get_horizon(value: Any, source: str | None) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, decimal.Decimal) and value == value.to_integral_value():
+        if (isinstance(value, decimal.Decimal) and decimal_problem(value) is None
+                and value == value.to_integral_value()):
             return int(value)
         raise InvalidParams("must be a whole number of slots, e.g. horizon = 10", source=source, field="horizon",
                             value=str(value))
@@ -231,8 +297,9 @@ def params_from_mapping(data: Mapping[str, Any], *, source: str | None = None, n
             raise InvalidParams("is a list: lists belong in a grid file (provesafe certify --grid)",
                                 source=source, field=key, value=None, hint=HINT)
     pname = name or data.get("name") or (Path(source).stem if source else "params")
-    if not isinstance(pname, str) or not re.match(r"^[A-Za-z0-9_.\-]{1,64}$", pname):
-        raise InvalidParams("must be a short name of letters, digits, '_', '-' or '.'", source=source,
+    if not safe_component(pname):
+        raise InvalidParams("must be a short name of letters, digits, '_', '-' or '.', starting with a letter or "
+                            "digit, without '..' (it becomes part of file names)", source=source,
                             field="name", value=pname, hint=HINT)
     desc = data.get("description", "")
     if not isinstance(desc, str):
@@ -263,10 +330,14 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidParams(f"the file cannot be read ({exc.__class__.__name__})", source=src,
                             hint="Give a readable UTF-8 TOML file.") from None
+    if len(text) > MAX_TOML_BYTES:
+        raise InvalidParams(f"the file is larger than {MAX_TOML_BYTES // 1000} kB", source=src, hint=HINT)
     try:
         return tomllib.loads(text, parse_float=decimal.Decimal)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidParams(f"is not valid TOML: {exc}", source=src, hint=HINT) from None
+    except (ValueError, RecursionError) as exc:  # e.g. an integer literal of more than 4300 digits
+        raise InvalidParams(f"is not acceptable TOML: {str(exc)[:120]}", source=src, hint=HINT) from None
 
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -318,6 +389,8 @@ def load_grid(name_or_path: str | Path) -> list[Params]:
     src = str(path)
     data = _read_toml(path)
     base = data.get("name", path.stem)
+    if not isinstance(base, str):
+        raise InvalidParams("must be text", source=src, field="name", value=base, hint=HINT)
     axes: list[tuple[str, list[Any]]] = []
     for key, value in _flat_items(data):
         if isinstance(value, list):
