@@ -58,7 +58,59 @@ def _dask(scheduler: Any) -> Iterator[Mapper]:
             futures = client.map(fn, list(items), pure=False)
             return list(client.gather(futures))
 
+        dask_map.client = client  # type: ignore[attr-defined]  # for as_completed
         yield dask_map
     finally:
         if own:
             client.close()
+
+
+def _call_indexed(job: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+    fn, i, item = job
+    return i, fn(item)
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt stops
+
+
+def as_completed(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,
+                 scheduler: Any = None) -> Iterator[tuple[int, Any]]:
+    """``(index, fn(item))`` for every item, in the order they finish, so a caller can keep each result as
+    soon as it exists (``certify --grid`` writes every finished set at once). On any exception or interrupt
+    in the caller, pending work is cancelled and local worker processes are terminated."""
+    if scheduler is not None:
+        yield from _dask_completed(fn, items, scheduler)
+        return
+    if not workers or workers <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+        return
+    import multiprocessing as mp
+
+    pool = mp.get_context("spawn").Pool(processes=min(workers, len(items)), initializer=_ignore_sigint)
+    try:
+        yield from pool.imap_unordered(_call_indexed, [(fn, i, x) for i, x in enumerate(items)])
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
+def _dask_completed(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: Any) -> Iterator[tuple[int, Any]]:
+    from dask.distributed import as_completed as dask_as_completed
+
+    with executor(scheduler=scheduler) as mapper:
+        client = mapper.client  # type: ignore[attr-defined]
+        futures = client.map(fn, list(items), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for fut in dask_as_completed(futures):
+                yield index[fut.key], fut.result()
+        except BaseException:
+            client.cancel(futures)
+            raise

@@ -8,12 +8,15 @@ for a decision.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 from ..cliutil import add_common, emit, load_common, positive_int, progress
 from ..errors import EXIT_OK, EXIT_REFUTED, UsageError
+from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..verdict import EngineResult, write_json_atomic
@@ -37,23 +40,69 @@ def register(subparsers: Any) -> None:
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", metavar="N", help="local worker processes (default 1)")
     group.add_argument("--scheduler", metavar="ADDR", help="a dask.distributed scheduler address")
-    p.add_argument("--resume", action="store_true", help="skip parameter sets whose result is in --out")
+    p.add_argument("--resume", action="store_true",
+                   help="skip parameter sets whose result in --out was computed with the same params values, "
+                        "protocol, readings, claims, rules and budgets (anything else is recomputed)")
+    p.add_argument("--force", action="store_true",
+                   help="replace files in --out that certify did not write")
     p.add_argument("--no-crosscheck", action="store_true", help="skip the cvxpy/Clarabel cross-check")
     p.add_argument("--figures", action="store_true", help="write heatmaps and the grid summary to --out")
-    p.add_argument("--check", metavar="FILE", help="re-verify a certificate in exact arithmetic and exit")
+    p.add_argument("--check", metavar="FILE",
+                   help="re-verify a certificate in exact arithmetic and exit; --claim/--rule/--interpretation/"
+                        "--params/--variant then say what it must cover (default: every claim and rule row, the "
+                        "readings the file names)")
     p.set_defaults(func=run)
 
 
-def _check(args: argparse.Namespace) -> int:
-    from .certificate import check_file
+CHECK_CONFLICTS = ("grid", "out", "resume", "figures", "workers", "scheduler", "budget", "force")
 
-    res = check_file(args.check)
+
+def _check(args: argparse.Namespace) -> int:
+    from ..params import load_params
+    from ..protocols import get_protocol
+    from .certificate import FROM_FILE, check_file
+
+    given = [f"--{k.replace('_', '-')}" for k in CHECK_CONFLICTS if getattr(args, k, None)]
+    given += [f"--{k}" for k in ("cells", "depth") if getattr(args, k) != _DEFAULTS[k]]
+    if args.no_crosscheck:
+        given.append("--no-crosscheck")
+    if given:
+        raise UsageError(f"cannot be combined with {', '.join(given)}: --check re-verifies a certificate and "
+                         "computes nothing", field="--check", value=args.check,
+                         hint="With --check, only --claim, --rule, --interpretation, --params and --variant "
+                              "(what the certificate must cover) and --format apply.")
+    interp: Any = FROM_FILE
+    if args.interpretation:
+        interp = Interpretation.parse(args.interpretation)
+    res = check_file(args.check, claims=args.claim, rule_keys=args.rule, interpretation=interp,
+                     params=load_params(args.params) if args.params else None,
+                     protocol=get_protocol(args.variant) if args.variant else None)
+    sc = res.scope
+    counts: dict[str, int] = {}
+    for v in res.verdicts.values():
+        counts[v] = counts.get(v, 0) + 1
+    covers = (f"protocol {sc.get('protocol', {}).get('id')} (hash {sc.get('protocol', {}).get('hash')}), params "
+              f"{(sc.get('params') or {}).get('name')}, claims {', '.join(sc.get('claims', []))}, rule rows "
+              f"{', '.join(sc.get('rule_keys', []))}, readings "
+              + ("every reading" if sc.get("interpretation") is None else
+                 (",".join(f"{k}={v}" for k, v in sc["interpretation"].items()) or "default"))
+              + (", box " + ", ".join(f"{n} in [{a}, {b}]" for n, (a, b) in sc["box"].items()) if sc.get("box")
+                 else ", the whole domain"))
     text = (f"certificate {args.check}: {'VALID' if res.valid else 'INVALID'} ({res.problems} problems, "
-            f"{res.cells} cells, {res.certified_checked} certified cells re-bounded exactly, {res.seconds:.1f} s)")
+            f"{res.cells} cells: {res.certified_checked} certified cells re-bounded exactly, {res.vacuous_checked} "
+            f"vacuous cells shown empty, {res.refuted_replayed} refuted cells replayed, {res.unknown_screened} "
+            f"unknown cells screened; {res.seconds:.1f} s)\n  covers: {covers}")
+    if res.valid:
+        text += "\n  verdicts (from the re-checked cells): " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
     if res.failures:
         text += "\n" + "\n".join(f"  - {f}" for f in res.failures[:20])
+        if len(res.failures) > 20:
+            text += f"\n  ... and {len(res.failures) - 20} more"
     emit(args.format, res.to_dict(), text)
     return EXIT_OK if res.valid else EXIT_REFUTED
+
+
+_DEFAULTS = {"cells": str(DEFAULT_CELLS), "depth": str(DEFAULT_DEPTH)}
 
 
 def _task(job: tuple[Protocol, Params, Any, dict[str, Any]]) -> dict[str, Any]:
@@ -64,6 +113,43 @@ def _task(job: tuple[Protocol, Params, Any, dict[str, Any]]) -> dict[str, Any]:
     cert = certificate(res, protocol.origin)
     res.meta.pop("_outcomes", None)
     return {"result": res.to_dict(), "certificate": cert}
+
+
+def resume_key(protocol: Protocol, params: Params, interp: Interpretation | None, kw: dict[str, Any]) -> str:
+    """A hash of everything that determines a stored result: the params values, the protocol definition,
+    the readings, the claims and rule rows, the cells, depth and time budget, the cross-check and the
+    provesafe version. ``--resume`` reuses a stored result only when its key is this one."""
+    from .. import __version__
+
+    doc = {"params": params.to_dict(), "protocol": protocol.hash(),
+           "interpretation": None if interp is None else interp.to_dict(),
+           "claims": sorted(kw.get("claims") or []), "rule_keys": sorted(kw.get("rule_keys") or []),
+           "cells": kw.get("cells"), "depth": kw.get("depth"), "budget_s": kw.get("budget_s"),
+           "crosscheck": kw.get("crosscheck"), "provesafe": __version__}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def _stored(out: Path, params: Params, key: str) -> tuple[dict[str, Any] | None, str]:
+    """The stored result of *params* in *out* if both its files carry *key* (else None and why not)."""
+    from ..safeio import load_json
+
+    res_path, cert_path = out / f"{params.name}.json", out / f"{params.name}.certificate.json"
+    if not res_path.exists():
+        return None, "no stored result"
+
+    def fail(msg: str) -> UsageError:
+        return UsageError(msg)
+
+    try:
+        prev = load_json(res_path, fail, max_bytes=200_000_000)
+        cert = load_json(cert_path, fail, max_bytes=500_000_000) if cert_path.exists() else None
+    except UsageError as exc:
+        return None, f"the stored files cannot be read ({exc.message})"
+    if not isinstance(prev, dict) or not isinstance(prev.get("meta"), dict) or prev["meta"].get("resume_key") != key:
+        return None, "it was computed with other parameter values, protocol, readings, claims, rules or budgets"
+    if not isinstance(cert, dict) or cert.get("resume_key") != key:
+        return None, "its certificate is missing or belongs to another run"
+    return prev, ""
 
 
 def _text(d: dict[str, Any]) -> str:
@@ -78,47 +164,73 @@ def _text(d: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _owned(path: Path, kind: str) -> bool:
+    """*path* is a file certify wrote (a result or a certificate), so it may be replaced."""
+    from ..safeio import load_json
+
+    try:
+        doc = load_json(path, lambda m: UsageError(m), max_bytes=500_000_000)
+    except UsageError:
+        return False
+    if not isinstance(doc, dict):
+        return False
+    return doc.get("engine") == "certify" if kind == "result" else doc.get("format") == "provesafe-certificate"
+
+
 def run(args: argparse.Namespace) -> int:
     if args.check:
         return _check(args)
+    from ..safeio import writable_dir
+
     common = load_common(args)
     cells = positive_int("--cells", args.cells, maximum=4096)
     depth = positive_int("--depth", args.depth, maximum=40) if args.depth != "0" else 0
     workers = positive_int("--workers", args.workers, maximum=256) if args.workers else 1
-    if (args.resume or args.figures) and not args.out:
-        raise UsageError("needs --out DIR", field="--resume/--figures", hint="e.g. --out results/certify")
-    out = Path(args.out) if args.out else None
+    if (args.resume or args.figures or args.force) and not args.out:
+        raise UsageError("needs --out DIR", field="--resume/--figures/--force", hint="e.g. --out results/certify")
+    out = writable_dir(args.out, field="--out") if args.out else None
     budget = float(positive_int("--budget", args.budget, maximum=10**6)) if args.budget else None
     kw: dict[str, Any] = {"claims": args.claim, "rule_keys": args.rule, "cells": cells, "depth": depth,
                           "crosscheck": not args.no_crosscheck, "budget_s": budget}
+    names = [p.name for p in common.params]
+    if len(set(names)) != len(names):
+        raise UsageError("two parameter sets have the same name; their files would overwrite each other",
+                         field="--grid", value=args.grid)
     todo, done = [], []
+    keys = {p.name: resume_key(common.protocol, p, common.interpretation, kw) for p in common.params}
     for params in common.params:
-        path = out / f"{params.name}.json" if out else None
-        if args.resume and path is not None and path.exists():
-            try:
-                prev = json.loads(path.read_text(encoding="utf-8"))
-                if prev.get("protocol_hash") == common.protocol.hash() and prev.get("meta", {}).get("cells") == cells:
-                    done.append(prev)
-                    continue
-            except (OSError, json.JSONDecodeError):
-                pass
+        if out is not None:
+            for path, kind in ((out / f"{params.name}.json", "result"),
+                               (out / f"{params.name}.certificate.json", "certificate")):
+                if path.exists() and not args.force and not _owned(path, kind):
+                    raise UsageError(f"{str(path)!r} exists and is not a certify {kind}: it would be overwritten",
+                                     field="--out", value=str(out),
+                                     hint="Choose another --out folder, or pass --force to replace it.")
+        if args.resume and out is not None:
+            prev, why = _stored(out, params, keys[params.name])
+            if prev is not None:
+                done.append(prev)
+                continue
+            if why != "no stored result":
+                sys.stderr.write(f"provesafe: certify --resume: recomputing {params.name}: {why}\n")
         todo.append(params)
-    from ..parallel import executor
+    from ..parallel import as_completed, executor
 
     results = list(done)
     jobs = [(common.protocol, p, common.interpretation, dict(kw)) for p in todo]
-    with executor(workers if len(jobs) > 1 else 1, args.scheduler) as mapper:
-        if len(jobs) > 1:
-            outputs = mapper(_task, jobs)
-            for job, o in zip(jobs, outputs, strict=True):
-                _save(out, job[1], o)
-                results.append(o["result"])
-        else:
+    if len(jobs) > 1:  # one task per parameter set, each written as soon as it is finished
+        for i, o in progress(as_completed(_task, jobs, workers, args.scheduler), "certify", total=len(jobs)):
+            _save(out, jobs[i][1], o, keys[jobs[i][1].name])
+            results.append(o["result"])
+    else:
+        with executor(workers, args.scheduler) as mapper:
             for job in progress(jobs, "certify", total=len(jobs)):
                 job[3]["mapper"] = mapper if (workers > 1 or args.scheduler) else None
                 o = _task(job)
-                _save(out, job[1], o)
+                _save(out, job[1], o, keys[job[1].name])
                 results.append(o["result"])
+    order = {n: i for i, n in enumerate(names)}
+    results.sort(key=lambda r: order.get(str((r.get("params") or {}).get("name")), len(order)))
     if args.figures and out is not None:
         from .figures import grid_summary, heatmaps
 
@@ -133,9 +245,13 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_REFUTED if refuted else EXIT_OK
 
 
-def _save(out: Path | None, params: Params, o: dict[str, Any]) -> None:
+def _save(out: Path | None, params: Params, o: dict[str, Any], key: str) -> None:
+    """Write the certificate, then the result (each atomically): a result file exists only with its
+    certificate, and both carry the resume key."""
     if out is None:
         return
+    o["certificate"]["resume_key"] = key
+    o["result"].setdefault("meta", {})["resume_key"] = key
     write_json_atomic(out / f"{params.name}.certificate.json", o["certificate"])
     write_json_atomic(out / f"{params.name}.json", o["result"])
 

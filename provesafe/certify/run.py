@@ -94,6 +94,9 @@ def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEP
     t0 = time.perf_counter()
     deadline = None if budget_s is None else time.monotonic() + budget_s
     d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline)
+    from .screen import close_unknown
+
+    close_unknown(problem, d.cells)  # no unknown cell hides a counterexample at a corner or its centre
     counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
     volume = {s: Fraction(0) for s in counts}
     for c in d.cells:
@@ -218,11 +221,23 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
         first_id.setdefault(fp, f"{p.id}[{p.interpretation.label()}]")
         results.append(_obligation(o, p, shared, 0.0 if shared else o.seconds))
     meta: dict[str, Any] = {"cells": cells, "depth": depth, "problems": len(problems),
-                            "distinct_problems": len(unique), "seconds": time.perf_counter() - t0}
+                            "distinct_problems": len(unique), "seconds": time.perf_counter() - t0,
+                            "scope": scope_record(claims, rule_keys, interpretation, box)}
     res = EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results, meta)
     if keep_cells:
         res.meta["_outcomes"] = outcomes  # for the certificate writer (removed before JSON output)
     return res
+
+
+def scope_record(claims: Sequence[str] | None, rule_keys: Sequence[str] | None,
+                 interpretation: Interpretation | None,
+                 box: Mapping[str, tuple[Fraction, Fraction]] | None) -> dict[str, Any]:
+    """What a run covers (the certificate checker compares it with what it is asked to check)."""
+    from .margins import CLAIMS, RULE_KEYS
+
+    return {"claims": sorted(set(claims or CLAIMS)), "rule_keys": sorted(set(rule_keys or RULE_KEYS)),
+            "interpretation": None if interpretation is None else interpretation.to_dict(),
+            "box": None if not box else {n: [fstr(lo), fstr(hi)] for n, (lo, hi) in sorted(box.items())}}
 
 
 def _serial(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:

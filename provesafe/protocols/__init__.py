@@ -19,6 +19,10 @@ def shipped_variants() -> dict[str, Path]:
 
 def get_protocol(name: str) -> Protocol:
     """A built-in protocol id (``lmk``), a shipped variant name, or a variant file path."""
+    if not isinstance(name, str) or not name.strip() or len(name) > 4096 or "\x00" in name:
+        raise UnknownName("is not a protocol id, a shipped variant name or a variant file", field="protocol",
+                          value=name if isinstance(name, str) and len(name) <= 200 else type(name).__name__,
+                          hint=did_you_mean(str(name)[:64], list(BUILTIN) + list(shipped_variants())))
     if name in BUILTIN:
         return BUILTIN[name]()
     from ..variant import load_variant
@@ -26,7 +30,14 @@ def get_protocol(name: str) -> Protocol:
     shipped = shipped_variants()
     if name in shipped:
         return load_variant(shipped[name])
-    if name.endswith(".toml") or "/" in name or Path(name).exists():
+    if name.endswith(".toml") or "/" in name or _exists(name):
         return load_variant(name)
     raise UnknownName(f"{name!r} is neither a built-in protocol, a shipped variant nor a file", field="protocol",
                       value=name, hint=did_you_mean(name, list(BUILTIN) + list(shipped)))
+
+
+def _exists(name: str) -> bool:
+    try:
+        return Path(name).exists()
+    except (OSError, ValueError):  # a name too long for the file system, etc.
+        return False

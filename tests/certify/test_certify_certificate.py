@@ -17,6 +17,7 @@ from provesafe.params import load_params
 from provesafe.protocols import get_protocol
 
 BOX = {"v": (Fraction(0), Fraction(2)), "vL": (Fraction(0), Fraction(2))}
+SCOPE = {"claims": ["braking-feasible"], "rule_keys": ["single.iv.follower-iv"], "box": BOX}
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,7 @@ def cert():
 
 def test_certificate_checks(cert):
     """A certificate written by the engine is valid under the exact checker."""
-    res = check(json.loads(json.dumps(cert)))
+    res = check(json.loads(json.dumps(cert)), **SCOPE)
     assert [] == res.failures
     assert res.valid and res.certified_checked > 0
 
@@ -39,7 +40,7 @@ def test_changed_cell_bound_is_rejected(cert):
     bad = copy.deepcopy(cert)
     cell = next(c for c in bad["problems"][0]["cells"] if c["status"] == "certified")
     cell["bounds"][0][1] = "1/3" if cell["bounds"][0][1] != "1/3" else "1/7"
-    assert not check(bad).valid
+    assert not check(bad, **SCOPE).valid
 
 
 def test_refuted_cell_relabelled_certified_is_rejected(cert):
@@ -47,7 +48,7 @@ def test_refuted_cell_relabelled_certified_is_rejected(cert):
     bad = copy.deepcopy(cert)
     cell = next(c for c in bad["problems"][0]["cells"] if c["status"] == "refuted")
     cell["status"] = "certified"
-    res = check(bad)
+    res = check(bad, **SCOPE)
     assert not res.valid
     assert any("exact bound" in f for f in res.failures)
 
@@ -55,7 +56,7 @@ def test_refuted_cell_relabelled_certified_is_rejected(cert):
 def test_malformed_certificate_is_refused(tmp_path):
     """A file that is not a certificate raises InvalidCertificate naming the key."""
     path = tmp_path / "c.json"
-    path.write_text(json.dumps({"format": "provesafe-certificate", "version": 1, "protocol": {}, "params": {}}))
+    path.write_text(json.dumps({"format": "provesafe-certificate", "version": 2, "protocol": {}, "params": {}}))
     with pytest.raises(InvalidCertificate) as err:
         load(path)
     assert "problems" == err.value.field

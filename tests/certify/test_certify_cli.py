@@ -15,11 +15,12 @@ def test_certify_writes_and_checks(tmp_path, capsys):
     assert 1 == code  # the hold prediction is refuted
     data = json.loads((out / "paper.json").read_text())
     assert {"refuted"} == {o["verdict"] for o in data["obligations"]}
-    assert 0 == main(["certify", "--check", str(out / "paper.certificate.json")])
+    scope = ["--claim", "prediction-sound", "--rule", "single.iv.follower-iv"]
+    assert 0 == main(["certify", "--check", str(out / "paper.certificate.json"), *scope])
     cert = json.loads((out / "paper.certificate.json").read_text())
     cert["problems"][0]["cells"][0]["bounds"][0][0] = "1/3"
     (out / "bad.json").write_text(json.dumps(cert))
-    assert 1 == main(["certify", "--check", str(out / "bad.json")])
+    assert 1 == main(["certify", "--check", str(out / "bad.json"), *scope])
     (out / "broken.json").write_text("[]")
     assert 2 == main(["certify", "--check", str(out / "broken.json")])
     capsys.readouterr()

@@ -87,7 +87,8 @@ def test_repaired_d0_is_certified_across_the_diagonal_and_checks():
                 pt = (a + (b - a) * F(i, 4), d + (e - d) * F(j, 4))
                 assert all(f(*pt) >= 0 for f in fns)
     cert = json.loads(json.dumps(certificate(res)))
-    assert [] == check(cert).failures
+    assert [] == check(cert, claims=["braking-feasible"], rule_keys=["single.iv.follower-iv"],
+                       box={"v": (F(2), F(4)), "vL": (F(2), F(4))}).failures
 
 
 @pytest.mark.slow

@@ -1,0 +1,91 @@
+"""Shared pieces of the hostile-input suite: run the CLI in-process and check what it did.
+
+Every test here plays a hostile or careless user: a tampered file, an absurd number, a conflicting option,
+an output path that is wrong. Each asserts the exit code, that the message names the field, that no traceback
+is printed and that no user file was modified or left behind.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from provesafe.cli import main
+
+PAPER = """name = "paper"
+h = 0.01
+d_min = 2
+horizon = 10
+lane_width = 3.7
+vehicle_length = 4.5
+[iv]
+a_min = -8
+a_max = 4
+v_max = 42
+[hv]
+a_min = -6
+a_max = 4
+v_max = 42
+"""
+
+
+@dataclass
+class Run:
+    code: int
+    out: str
+    err: str
+
+
+def cli(capsys: pytest.CaptureFixture[str], *args: str) -> Run:
+    """Run ``provesafe ARGS`` in this process; never a traceback on stderr."""
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    assert "Traceback" not in cap.err, cap.err
+    return Run(code, cap.out, cap.err)
+
+
+def snapshot(root: Path) -> dict[str, str]:
+    """sha256 of every file under *root* (hidden ones included), by relative path."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            out[p.relative_to(root).as_posix()] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def params_file(tmp_path: Path, old: str | None = None, new: str | None = None, name: str = "p.toml") -> Path:
+    text = PAPER if old is None else PAPER.replace(old, new or "", 1)
+    assert old is None or old in PAPER
+    return write(tmp_path / name, text)
+
+
+def tiny_certificate(box: dict[str, tuple[Fraction, Fraction]] | None = None,
+                     claims: tuple[str, ...] = ("prediction-sound",)) -> dict[str, Any]:
+    """A small real certificate: claims on the single.hv row of the paper, default reading, 2 cells, depth 1."""
+    from provesafe.certify.certificate import certificate
+    from provesafe.certify.run import certify
+    from provesafe.interpretations import Interpretation
+    from provesafe.params import load_params
+    from provesafe.protocols import get_protocol
+
+    res = certify(get_protocol("lmk"), load_params("paper"), Interpretation(), claims=list(claims),
+                  rule_keys=["single.hv"], cells=2, depth=1, crosscheck=False, keep_cells=True, box=box)
+    return json.loads(json.dumps(certificate(res)))
+
+
+@pytest.fixture(scope="session")
+def small_cert() -> dict[str, Any]:
+    return tiny_certificate()
