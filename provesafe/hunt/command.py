@@ -2,7 +2,8 @@
 
 hunt: exit 1 if a NEW violation is found (a confirmed counterexample not stored before), 0 otherwise
 (nothing found, or only stored ones reproduce), 2 on bad input. replay: exit 1 if any file's
-recorded violation still reproduces, 0 if none does, 2 if a file is malformed.
+recorded violation still reproduces exactly as recorded, 0 if none does, 2 if a file is malformed, outside the
+model or the theorems' hypotheses, or replays a different violation (MISMATCH).
 """
 
 from __future__ import annotations
@@ -45,8 +46,11 @@ def register(sub: Any) -> None:
     r = sub.add_parser("replay", help="re-run counterexample files in exact arithmetic",
                        description="Replay counterexample files (or directories of them) in exact rational "
                                    "arithmetic (multi-lane: a turning vehicle's pose as rigorous interval "
-                                   "enclosures) and report whether each recorded violation still reproduces. Exit "
-                                   "1 if any reproduces, 0 if none does, 2 if a file is malformed.")
+                                   "enclosures) and report whether each recorded violation still reproduces, the "
+                                   "recorded and the replayed violation side by side. Exit 1 if any reproduces "
+                                   "exactly as recorded, 0 if none does, 2 if a file is malformed, outside the model "
+                                   "or the theorems' hypotheses, or its replayed violation differs from the recorded "
+                                   "one (MISMATCH).")
     r.add_argument("files", nargs="+", metavar="FILE", help="counterexample JSON files or directories")
     r.add_argument("--plot", nargs="?", const="", default=None, metavar="DIR",
                    help="write the trace figure (PNG) beside each file, or into DIR")
@@ -77,10 +81,13 @@ def _budget(text: str | None) -> float | None:
 
 
 def run_hunt(args: argparse.Namespace) -> int:
+    from ..safeio import writable_dir
     from .hunter import hunt
 
     common = load_common(args)
     max_examples = positive_int("--max-examples", args.max_examples, maximum=10**7)
+    if args.out and not args.no_write:  # checked before the search: a found counterexample must not be lost
+        writable_dir(args.out, field="--out")
     result = hunt(common.protocol, common.params, common.interpretation, properties=args.property,
                   max_examples=max_examples, budget_s=_budget(args.budget), seed=_seed(args.seed),
                   out_dir=args.out, scenario_kinds=args.kind, write=not args.no_write)
@@ -92,7 +99,8 @@ def run_hunt(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from .counterexample import iter_files, load_counterexample, replay, write_plot
+    from ..safeio import writable_dir
+    from .counterexample import iter_files, load_counterexample, replay, side_by_side, write_plot
 
     paths: list[Path] = []
     for f in args.files:
@@ -104,9 +112,11 @@ def run_replay(args: argparse.Namespace) -> int:
             paths.extend(found)
         else:
             paths.append(p)
+    if args.plot:  # checked before any replay: a wrong folder must not cost the replays
+        writable_dir(args.plot, field="--plot")
     rows: list[dict[str, Any]] = []
     lines: list[str] = []
-    malformed = reproduced = 0
+    malformed = reproduced = mismatched = 0
     for path in paths:
         try:
             cx = load_counterexample(path)
@@ -116,19 +126,39 @@ def run_replay(args: argparse.Namespace) -> int:
             rows.append({"file": str(path), "status": "malformed", "error": exc.paragraph()})
             lines.append(f"{path}: MALFORMED: {exc.paragraph()}")
             continue
-        status = "reproduces" if rr.reproduces else "does-not-reproduce"
-        reproduced += rr.reproduces
+        if not rr.hypotheses:
+            status, word = "invalid", "INVALID"
+            malformed += 1
+        elif rr.reproduces and not rr.mismatch:
+            status, word = "reproduces", "REPRODUCES"
+        elif rr.reproduces or rr.protocol_matches:  # same protocol, other outcome: the file's record is wrong
+            status, word = "mismatch", "MISMATCH"
+            mismatched += 1
+        else:  # the protocol definition changed since the file was written
+            status, word = "does-not-reproduce", "DOES NOT REPRODUCE"
+        reproduced += status == "reproduces"
         row: dict[str, Any] = {"file": str(path), "status": status, "property": cx.property, **rr.to_dict()}
         if args.plot is not None and rr.trace is not None:
             target = path.with_suffix(".png") if args.plot == "" else Path(args.plot) / (path.stem + ".png")
-            write_plot(rr.trace, target, title=f"{cx.protocol_id}: {cx.property} (replay)")
-            row["plot"] = str(target)
+            try:
+                write_plot(rr.trace, target, title=f"{cx.protocol_id}: {cx.property} (replay)")
+                row["plot"] = str(target)
+            except OSError as exc:
+                row["plot_error"] = f"{target}: {exc.strerror or exc.__class__.__name__}"
         rows.append(row)
-        lines.append(f"{path}: {cx.property}: {'REPRODUCES' if rr.reproduces else 'does not reproduce'}: "
-                     f"{rr.message}" + (f" [plot: {row['plot']}]" if "plot" in row else ""))
-    lines.append(f"{len(paths)} file(s): {reproduced} reproduce, {len(paths) - reproduced - malformed} do not, "
-                 f"{malformed} malformed")
-    emit(args.format, {"files": rows, "reproduced": reproduced, "malformed": malformed}, "\n".join(lines))
-    if malformed:
+        text = f"{path}: {cx.property}: {word}: {rr.message}\n  {side_by_side(rr)}"
+        if rr.mismatch and rr.hypotheses and status == "mismatch":
+            text += "\n  differs: " + "; ".join(rr.mismatch)
+        if "plot" in row:
+            text += f"\n  plot: {row['plot']}"
+        if "plot_error" in row:
+            text += f"\n  plot NOT written: {row['plot_error']}"
+        lines.append(text)
+    lines.append(f"{len(paths)} file(s): {reproduced} reproduce, {mismatched} mismatch, "
+                 f"{len(paths) - reproduced - mismatched - malformed} do not reproduce, {malformed} malformed or "
+                 "invalid")
+    emit(args.format, {"files": rows, "reproduced": reproduced, "mismatched": mismatched, "malformed": malformed},
+         "\n".join(lines))
+    if malformed or mismatched:
         return EXIT_BAD_INPUT
     return EXIT_REFUTED if reproduced else EXIT_OK

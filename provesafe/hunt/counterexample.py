@@ -41,8 +41,15 @@ from .codec import (
     scenario_to_json,
 )
 
-SCHEMA = "provesafe-counterexample/1"
+SCHEMA = "provesafe-counterexample/2"
+"""Version 2: the short hash covers the recorded violation too (step, vehicle, margin, margin bounds)."""
+LEGACY_SCHEMAS = ("provesafe-counterexample/1",)
+"""Still read; their hash does not cover the violation (the replay compares it with the recorded one anyway)."""
 MAX_FILE_BYTES = 5_000_000
+MAX_POSITION = Fraction(10**6)
+"""[m] |x| of a vehicle at the start: a road of a thousand kilometres is plenty."""
+MAX_REPLAY_WORK = 20_000
+"""vehicles x slots of an exact replay: beyond it a file is refused (exact arithmetic would run for hours)."""
 
 
 @dataclass(frozen=True)
@@ -84,12 +91,22 @@ class Counterexample:
     protocol_file: str | None = None
     provesafe_version: str = __version__
     margin_bounds: tuple[Fraction, Fraction] | None = None
+    schema: str = SCHEMA
 
     def key(self) -> dict[str, Any]:
-        """The canonical identity: what the short hash is taken over."""
-        return {"scenario": scenario_to_json(self.scenario), "params": _params_key(self.params),
-                "protocol_hash": self.protocol_hash, "interpretation": self.interpretation.name,
-                "property": self.property}
+        """The canonical identity: what the short hash is taken over (schema 2: the violation included)."""
+        out: dict[str, Any] = {"scenario": scenario_to_json(self.scenario), "params": _params_key(self.params),
+                               "protocol_hash": self.protocol_hash, "interpretation": self.interpretation.name,
+                               "property": self.property}
+        if self.schema not in LEGACY_SCHEMAS:
+            out["violation"] = self.recorded()
+        return out
+
+    def recorded(self) -> dict[str, Any]:
+        """The recorded violation: step, vehicle, exact margin (or None) and exact margin bounds (or None)."""
+        return {"step": self.step, "vehicle": self.vehicle,
+                "margin": None if self.margin is None else exact_text(self.margin),
+                "margin_bounds": None if self.margin_bounds is None else [exact_text(b) for b in self.margin_bounds]}
 
     def short_hash(self) -> str:
         """12 hex digits of sha256 over ``key()`` (canonical JSON)."""
@@ -102,7 +119,7 @@ class Counterexample:
 
     def to_dict(self, replay: ReplayResult | None = None) -> dict[str, Any]:
         d: dict[str, Any] = {
-            "schema": SCHEMA,
+            "schema": self.schema,
             "provesafe": self.provesafe_version,
             "hash": self.short_hash(),
             "protocol": {"id": self.protocol_id, "hash": self.protocol_hash},
@@ -157,6 +174,18 @@ class ReplayResult:
     trace: Trace | None = field(default=None, repr=False)
     source: str | None = None
     margin_bounds: tuple[Fraction, Fraction] | None = None
+    recorded: dict[str, Any] | None = None
+    """The file's recorded violation (property, step, vehicle, margin, margin_bounds), when replaying a file."""
+    mismatch: list[str] = field(default_factory=list)
+    """What differs between the recorded and the replayed violation (empty: nothing)."""
+    hypotheses: bool = True
+    """False when the file's initial state is outside the theorems' hypotheses (then it reproduces nothing)."""
+
+    def replayed(self) -> dict[str, Any]:
+        return {"property": self.property if self.reproduces or self.step is not None else None,
+                "step": self.step, "vehicle": self.vehicle,
+                "margin": None if self.margin is None else exact_text(self.margin),
+                "margin_bounds": None if self.margin_bounds is None else [exact_text(b) for b in self.margin_bounds]}
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -167,6 +196,11 @@ class ReplayResult:
         if self.margin_bounds is not None:
             d["margin_bounds"] = [exact_text(b) for b in self.margin_bounds]
             d["arithmetic"] = "interval"
+        if self.recorded is not None:
+            d["recorded"] = self.recorded
+            d["replayed"] = self.replayed()
+            d["mismatch"] = self.mismatch
+            d["hypotheses"] = self.hypotheses
         return d
 
 
@@ -286,13 +320,70 @@ def resolve_protocol(cx: Counterexample) -> tuple[Protocol, bool]:
 
 
 def replay(cx: Counterexample, *, protocol: Protocol | None = None, source: str | None = None) -> ReplayResult:
-    """Re-run a counterexample in exact arithmetic and say whether it still reproduces."""
+    """Re-run a counterexample in exact arithmetic and say whether it still reproduces, and whether the
+    replayed violation is the recorded one (``mismatch`` lists every difference).
+
+    A file whose initial state is outside the theorems' hypotheses (the exact replay shows an ``invariant``
+    violation at step 0: some gap is below its rule distance from the start) reproduces nothing: it is not a
+    counterexample to a claim about runs that start inside them.
+    """
     if protocol is None:
         protocol, matches = resolve_protocol(cx)
     else:
         matches = protocol.hash() == cx.protocol_hash
-    return check_exact(protocol, cx.params, cx.interpretation, cx.scenario, cx.property, recorded=cx,
-                       protocol_matches=matches, source=source)
+    rr = check_exact(protocol, cx.params, cx.interpretation, cx.scenario, cx.property, recorded=cx,
+                     protocol_matches=matches, source=source)
+    rr.recorded = {"property": cx.property, **cx.recorded()}
+    start = [v for v in (rr.trace.violations if rr.trace is not None else []) if v.property == "invariant"
+             and v.step == 0]
+    if start:
+        v = start[0]
+        m = exact_margin(v.margin)
+        rr.hypotheses = False
+        rr.reproduces = rr.identical = False
+        rr.message = (f"the initial state is outside the theorems' hypotheses: at step 0 vehicle {v.vehicle} is "
+                      f"closer than its rule distance (margin {exact_text(m) if m is not None else float(v.margin)}"
+                      " m); a run that does not start inside them is no counterexample")
+    rr.mismatch = _differences(rr.recorded, rr)
+    if rr.mismatch:
+        rr.identical = False
+    return rr
+
+
+def _differences(recorded: dict[str, Any], rr: ReplayResult) -> list[str]:
+    if not rr.hypotheses:
+        return ["the initial state is outside the theorems' hypotheses"]
+    if not rr.reproduces:
+        return [f"no '{recorded['property']}' violation in the exact replay"]
+    got = rr.replayed()
+    out = []
+    for key in ("step", "vehicle"):
+        if recorded[key] != got[key]:
+            out.append(f"{key}: recorded {recorded[key]}, replayed {got[key]}")
+    if recorded["margin"] != got["margin"]:
+        out.append(f"margin: recorded {recorded['margin']}, replayed {got['margin']}")
+    if (recorded["margin_bounds"] is None) != (got["margin_bounds"] is None):
+        out.append(f"margin bounds: recorded {recorded['margin_bounds']}, replayed {got['margin_bounds']}")
+    elif recorded["margin_bounds"] is not None and rr.margin_bounds is not None:
+        lo, hi = (Fraction(x) for x in recorded["margin_bounds"])
+        if not (lo <= rr.margin_bounds[1] and rr.margin_bounds[0] <= hi):
+            out.append(f"margin bounds: recorded {recorded['margin_bounds']}, replayed {got['margin_bounds']} "
+                       "(disjoint)")
+    return out
+
+
+def side_by_side(rr: ReplayResult) -> str:
+    """Two lines: the recorded violation and the replayed one."""
+    def line(d: dict[str, Any] | None) -> str:
+        if not d or d.get("step") is None:
+            return "none"
+        margin = d.get("margin")
+        if margin is None and d.get("margin_bounds"):
+            lo, hi = d["margin_bounds"]
+            margin = f"in [{float(Fraction(lo)):.9g}, {float(Fraction(hi)):.9g}]"
+        return f"'{d.get('property')}' at step {d['step']}, vehicle {d['vehicle']}, margin {margin} m"
+
+    return f"recorded: {line(rr.recorded)}\n  replayed: {line(rr.replayed() if rr.reproduces else None)}"
 
 
 # -- load ----------------------------------------------------------------------------------------
@@ -309,7 +400,7 @@ def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counter
     for key in data:
         if key not in known:
             raise src.fail(key, "is not a known key")
-    if data["schema"] != SCHEMA:
+    if data["schema"] != SCHEMA and data["schema"] not in LEGACY_SCHEMAS:
         raise src.fail("schema", f"must be {SCHEMA!r}", data["schema"],
                        hint="The file was written by another provesafe version or is not a counterexample.")
     proto = data["protocol"]
@@ -364,6 +455,8 @@ def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counter
     scenario = scenario_from_json(data["scenario"], "scenario", src)
     if viol["vehicle"] >= len(scenario.vehicles):
         raise src.fail("violation.vehicle", f"there are only {len(scenario.vehicles)} vehicles", viol["vehicle"])
+    if viol["step"] > scenario.steps:
+        raise src.fail("violation.step", f"is after the last step of the scenario ({scenario.steps})", viol["step"])
     found_t = data.get("found", {})
     if not isinstance(found_t, dict):
         raise src.fail("found", "must be an object")
@@ -373,31 +466,98 @@ def counterexample_from_dict(data: Any, *, source: str | None = None) -> Counter
                   found_t.get("scenario_kind") if isinstance(found_t.get("scenario_kind"), str) else None)
     version = data.get("provesafe", __version__)
     cx = Counterexample(proto["id"], proto["hash"], interp, params, prop, scenario, viol["step"], viol["vehicle"],
-                        margin, mfloat, detail, found, pfile, str(version), bounds)
+                        margin, mfloat, detail, found, pfile, str(version), bounds, str(data["schema"]))
+    validate_model(cx, src)
     if "hash" in data and data["hash"] != cx.short_hash():
         raise src.fail("hash", f"does not match the content (expected {cx.short_hash()}); the file was edited",
                        data["hash"], hint="Remove the 'hash' key to accept an edited file, or restore it.")
     return cx
 
 
+def validate_model(cx: Counterexample, src: Source) -> None:
+    """The scenario is a run of the model with these params (InvalidCounterexample naming the field otherwise).
+
+    Every vehicle's speed is within [0, v_max] of its class (eqs. (3)-(4)) and its position within
+    +-``MAX_POSITION``; no two vehicles of a lane start at the same position; a lane change targets another
+    lane and is requested within the run; every commanded acceleration is admissible: an HV's within
+    [a^h_min, a^h_max], a front vehicle's within [a_min, a_max] of its class, and in a single-lane run no
+    harder than the protocol lets the front vehicle brake (``ScenarioSpace.front_brake_limit``: an IV followed
+    by an HV brakes with a^h_min at most, Theorem 2 (ii)); the run is short enough to replay exactly.
+    """
+    sc, p = cx.scenario, cx.params
+    field = "scenario"
+    if len(sc.vehicles) * sc.steps > MAX_REPLAY_WORK:
+        raise src.fail(f"{field}.steps", f"{len(sc.vehicles)} vehicles x {sc.steps} slots is more than "
+                       f"{MAX_REPLAY_WORK} vehicle-slots: an exact replay of it would not end in reasonable time",
+                       sc.steps)
+    seen: dict[tuple[int, Fraction], int] = {}
+    for i, v in enumerate(sc.vehicles):
+        f = f"{field}.vehicles[{i}]"
+        vmax = p.vehicle(v.cls).v_max
+        if not 0 <= v.v <= vmax:
+            raise src.fail(f"{f}.v", f"an {v.cls.upper()}'s speed must be within [0, v_max] = [0, {exact_text(vmax)}] "
+                           "m/s (eqs. (3)-(4))", exact_text(v.v))
+        if abs(v.x) > MAX_POSITION:
+            raise src.fail(f"{f}.x", f"a position must be within +-{exact_text(MAX_POSITION)} m", exact_text(v.x))
+        if (v.lane, v.x) in seen:
+            raise src.fail(f"{f}.x", f"vehicle {seen[(v.lane, v.x)]} starts at the same position in lane {v.lane}",
+                           exact_text(v.x))
+        seen[(v.lane, v.x)] = i
+        if v.target_lane is not None and v.target_lane == v.lane:
+            raise src.fail(f"{f}.target_lane", "must differ from the lane the vehicle is in", v.target_lane)
+        if v.request_at is not None and (v.target_lane is None or v.request_at > sc.steps):
+            raise src.fail(f"{f}.request_at", "needs a target_lane and must be within the run", v.request_at)
+    if sc.desired_speed is not None and not 0 <= sc.desired_speed <= max(p.iv.v_max, p.hv.v_max):
+        raise src.fail(f"{field}.desired_speed", "must be within [0, v_max] (m/s)", exact_text(sc.desired_speed))
+    if sc.platoon_spacing is not None and not 0 <= sc.platoon_spacing <= 1000:
+        raise src.fail(f"{field}.platoon_spacing", "must be within [0, 1000] m", exact_text(sc.platoon_spacing))
+    for k, segs in sc.hv_actions.items():
+        for j, seg in enumerate(segs):
+            if not p.hv.a_min <= seg.accel <= p.hv.a_max:
+                raise src.fail(f"{field}.hv_actions.{k}[{j}].accel", "an HV's acceleration must be within "
+                               f"[a_min, a_max] = [{exact_text(p.hv.a_min)}, {exact_text(p.hv.a_max)}] m/s^2",
+                               exact_text(seg.accel))
+    lanes = {v.lane for v in sc.vehicles}
+    single = lanes == {0} and all(v.target_lane is None for v in sc.vehicles)
+    for lane, segs in sc.leader.items():
+        if lane not in lanes:
+            raise src.fail(f"{field}.leader.{lane}", f"no vehicle is in lane {lane}")
+        column = sorted((v for v in sc.vehicles if v.lane == lane), key=lambda v: v.x, reverse=True)
+        front = column[0]
+        vc = p.vehicle(front.cls)
+        lo = vc.a_min
+        protocol = _protocol_for(cx) if single else None
+        if protocol is not None:
+            from .strategies import ScenarioSpace
+
+            space = ScenarioSpace(protocol, (p,), cx.interpretation)
+            lo = space.front_brake_limit(p, [v.cls for v in column], [v.platoon for v in column])
+        for j, seg in enumerate(segs):
+            if not lo <= seg.accel <= vc.a_max:
+                raise src.fail(f"{field}.leader.{lane}[{j}].accel", f"the front vehicle (an {front.cls.upper()}) may "
+                               f"accelerate within [{exact_text(lo)}, {exact_text(vc.a_max)}] m/s^2 (its class and "
+                               "the protocol's braking for it)", exact_text(seg.accel))
+
+
+def _protocol_for(cx: Counterexample) -> Protocol | None:
+    """The file's protocol, or None when it cannot be rebuilt (then only the class limits are checked here; the
+    replay itself reports the protocol)."""
+    from ..errors import ProvesafeError
+
+    try:
+        return resolve_protocol(cx)[0]
+    except ProvesafeError:
+        return None
+
+
 def load_counterexample(path: str | Path) -> Counterexample:
-    """Read and validate a counterexample JSON file."""
+    """Read and validate a counterexample JSON file (size, JSON limits, schema, then the model)."""
+    from ..safeio import load_json
+
     src = str(path)
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-    except FileNotFoundError:
-        raise InvalidCounterexample("the file does not exist", source=src) from None
-    except OSError as exc:
-        raise InvalidCounterexample(f"the file cannot be read ({exc.__class__.__name__})", source=src) from None
-    if size > MAX_FILE_BYTES:
-        raise InvalidCounterexample(f"the file is larger than {MAX_FILE_BYTES // 1_000_000} MB", source=src)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidCounterexample(f"the file cannot be read ({exc.__class__.__name__})", source=src) from None
-    except json.JSONDecodeError as exc:
-        raise InvalidCounterexample(f"is not valid JSON: {exc.msg} at line {exc.lineno}", source=src) from None
+    data = load_json(path, lambda msg: InvalidCounterexample(msg, source=src,
+                                                             hint="See docs/formats.md#counterexample."),
+                     max_bytes=MAX_FILE_BYTES)
     return counterexample_from_dict(data, source=src)
 
 

@@ -57,7 +57,7 @@ class ReplayPhase:
 
     def known(self, prop: str) -> list[StoredReplay]:
         return [s for s in self.stored if s.applies and s.result is not None and s.result.reproduces
-                and s.counterexample is not None and s.counterexample.property == prop]
+                and s.result.identical and s.counterexample is not None and s.counterexample.property == prop]
 
 
 def _same_params(a: Params, b: Params) -> bool:

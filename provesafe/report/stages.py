@@ -94,15 +94,26 @@ def hunt_stage(protocol: Protocol, params: Params, interp: Interpretation | None
     # Multi-lane worlds hunt into their own folder: the replay phase of one hunt must not mark a property
     # as known because of the other hunt's files.
     out_sl, out_ml = root / "counterexamples", root / "counterexamples-multi-lane"
-    seeded_sl = seed_known(settings.known_dir, protocol, out_sl, multi_lane=False)
-    seeded_ml = seed_known(settings.known_dir, protocol, out_ml, multi_lane=True)
+    ignored: list[str] = []
+    seeded_sl = seed_known(settings.known_dir, protocol, out_sl, multi_lane=False, ignored=ignored)
+    seeded_ml = seed_known(settings.known_dir, protocol, out_ml, multi_lane=True, ignored=ignored)
     res = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
                out_dir=out_sl, scenario_kinds=single)
     res_ml = hunt(protocol, params, interp, max_examples=settings.hunt_examples, seed=settings.seed,
                   out_dir=out_ml, scenario_kinds=list(MULTI_LANE_KINDS))
     a = hunt_rows(res, root, "single lane", known=(settings.known_dir, seeded_sl))
     b = hunt_rows(res_ml, root, "multi-lane", prefix="hunt.multi-lane.", known=(settings.known_dir, seeded_ml))
-    return StageOutcome(a.rows + b.rows, a.sections + b.sections, note=a.note)
+    sections = a.sections + b.sections
+    rejected = ignored + [f"{s.path}: {s.result.message}" for r in (res, res_ml) for s in r.stored.stored
+                          if s.result is not None and s.result.reproduces is False and not s.result.hypotheses]
+    rejected += [f"{s.path}: the replayed violation differs from the recorded one ({'; '.join(s.result.mismatch)})"
+                 for r in (res, res_ml) for s in r.stored.stored
+                 if s.result is not None and s.result.reproduces and s.result.mismatch]
+    if rejected and sections:
+        shown = "; ".join(rejected[:10]) + (f"; and {len(rejected) - 10} more" if len(rejected) > 10 else "")
+        sections[0].text += (f" Ignored {len(rejected)} stored file(s) of {settings.known_dir}/ that do not hold "
+                             f"as counterexamples (they count for nothing): {shown}.")
+    return StageOutcome(a.rows + b.rows, sections, note=a.note)
 
 
 def _is_multi_lane_file(doc: dict[str, Any]) -> bool:
@@ -114,10 +125,15 @@ def _is_multi_lane_file(doc: dict[str, Any]) -> bool:
             or any(v.get("target_lane") is not None for v in vehicles))
 
 
-def seed_known(known_dir: str | None, protocol: Protocol, out: Path, *, multi_lane: bool) -> int:
+def seed_known(known_dir: str | None, protocol: Protocol, out: Path, *, multi_lane: bool,
+               ignored: list[str] | None = None) -> int:
     """Copy the stored counterexamples of *protocol* (by id; the hunt's replay phase checks the definition
-    hash) from *known_dir* into the hunt folder *out*, single-lane or multi-lane ones only; the number copied.
-    A file that is not JSON is skipped here and left for ``provesafe replay`` to report."""
+    hash and replays each exactly) from *known_dir* into the hunt folder *out*, single-lane or multi-lane ones
+    only; the number copied. A file that fails validation (not JSON, schema, outside the model) is never
+    copied: it is added to *ignored* as ``"<path>: <reason>"``."""
+    from ..errors import ProvesafeError
+    from ..hunt.counterexample import load_counterexample
+
     if not known_dir:
         return 0
     src = Path(known_dir) / protocol.id
@@ -127,9 +143,15 @@ def seed_known(known_dir: str | None, protocol: Protocol, out: Path, *, multi_la
     for path in sorted(src.glob("*/*.json")):
         try:
             doc = json.loads(path.read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):
+            doc = None
+        if isinstance(doc, dict) and _is_multi_lane_file(doc) != multi_lane:
             continue
-        if not isinstance(doc, dict) or _is_multi_lane_file(doc) != multi_lane:
+        try:
+            load_counterexample(path)
+        except ProvesafeError as exc:
+            if ignored is not None:
+                ignored.append(f"{path}: {exc.message}" + (f" ({exc.field})" if exc.field else ""))
             continue
         dst = out / protocol.id / path.parent.name
         dst.mkdir(parents=True, exist_ok=True)
