@@ -37,7 +37,8 @@ def _replay(capsys, path: Path) -> tuple[int, str]:
 def test_genuine_file_reproduces_side_by_side(capsys, tmp_path):
     code, text = _replay(capsys, _write(tmp_path, _doc(), keep_hash=True))
     assert 1 == code
-    assert "REPRODUCES" in text and "recorded: 'invariant' at step 1" in text and "replayed: 'invariant' at step 1" in text
+    assert "REPRODUCES" in text and "recorded: 'invariant' at step 1" in text
+    assert "replayed: 'invariant' at step 1" in text
 
 
 OUTSIDE_MODEL = [
