@@ -79,12 +79,12 @@ def test_other_params_values_under_the_same_name_recompute(stored, monkeypatch, 
 
 def test_a_malformed_stored_result_is_recomputed_not_fatal(stored, monkeypatch, capsys, tmp_path):
     out = tmp_path / "out"
-    write(out / "p.json", "[" * 100_000)
-    write(out / "p.certificate.json", "{}")
+    write(out / "paper.json", "[" * 100_000)
+    write(out / "paper.certificate.json", "{}")
     _forbid(monkeypatch)
     before = snapshot(out)
     run = cli(capsys, *BASE, "--params", stored / "p.toml", "--out", out, "--resume")
-    assert 2 == run.code and "--force" in run.err and "p.json" in run.err  # not certify's file: not replaced
+    assert 2 == run.code and "--force" in run.err and "paper.json" in run.err  # not certify's file: not replaced
     assert before == snapshot(out)
     with pytest.raises(Called):
         cli(capsys, *BASE, "--params", stored / "p.toml", "--out", out, "--resume", "--force")
