@@ -46,11 +46,14 @@ class Common:
 
 def load_common(args: argparse.Namespace) -> Common:
     """Load the protocol, parameter set(s) and interpretation named by the common options."""
+    from .domain import check_domain
     from .protocols import get_protocol
 
     protocol = get_protocol(args.variant) if getattr(args, "variant", None) else get_protocol("lmk")
     params = load_grid(args.grid) if getattr(args, "grid", None) else [load_params(args.params or "paper")]
     interp = Interpretation.parse(args.interpretation) if getattr(args, "interpretation", None) else None
+    for p in params:  # every expression real and finite on the admissible domain, before any engine runs
+        check_domain(protocol, p)
     return Common(protocol, params, interp, getattr(args, "format", "text"))
 
 

@@ -162,13 +162,18 @@ class Interpretation:
         text = text.strip()
         if text in ("", "default", "paper"):
             return cls({})
-        choices = {}
+        choices: dict[str, str] = {}
         for part in text.split(","):
             if "=" not in part:
                 raise UnknownName("must be 'default' or a list of AMBIGUITY=READING separated by commas",
                                   field="--interpretation", value=text,
                                   hint="e.g. --interpretation lead.clip=none,d0.sign=floor; see provesafe list.")
             key, value = (s.strip() for s in part.split("=", 1))
+            if key in choices:
+                raise UnknownName(f"names the ambiguity {key!r} twice ({key}={choices[key]} and {key}={value}); "
+                                  "one reading per ambiguity", field="--interpretation", value=text,
+                                  hint="Give each ambiguity once; to compare readings, run once per reading "
+                                       "(or leave --interpretation out: every reading is reported).")
             choices[key] = value
         return cls(choices)
 

@@ -19,7 +19,7 @@ from typing import Any
 import sympy as sp
 
 from .errors import InvalidParams, did_you_mean
-from .safeio import MAX_DIGITS, MAX_RATIONAL_DIGITS, decimal_problem, int_problem, safe_component
+from .safeio import MAX_DIGITS, MAX_RATIONAL_DIGITS, decimal_problem, int_problem, long_integer_key, safe_component
 from .vocabulary import SYM
 
 _RATIONAL_TEXT = re.compile(r"^\s*[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(\s*/\s*\d+)?\s*$")
@@ -169,6 +169,8 @@ def _short(value: Any) -> Any:
         return f"<an integer of about {int(value.bit_length() * 0.30103)} digits>"
     if isinstance(value, decimal.Decimal) and value.is_finite() and len(value.as_tuple().digits) > 60:
         return f"<a number of {len(value.as_tuple().digits)} digits>"
+    if isinstance(value, decimal.Decimal):
+        return str(value)
     return value
 
 
@@ -296,7 +298,8 @@ def params_from_mapping(data: Mapping[str, Any], *, source: str | None = None, n
         if isinstance(data.get(key), list):
             raise InvalidParams("is a list: lists belong in a grid file (provesafe certify --grid)",
                                 source=source, field=key, value=None, hint=HINT)
-    pname = name or data.get("name") or (Path(source).stem if source else "params")
+    pname = name if name is not None else data["name"] if "name" in data else (Path(source).stem if source
+                                                                               else "params")
     if not safe_component(pname):
         raise InvalidParams("must be a short name of letters, digits, '_', '-' or '.', starting with a letter or "
                             "digit, without '..' (it becomes part of file names)", source=source,
@@ -337,7 +340,12 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         raise InvalidParams(f"is not valid TOML: {exc}", source=src, hint=HINT) from None
     except (ValueError, RecursionError) as exc:  # e.g. an integer literal of more than 4300 digits
-        raise InvalidParams(f"is not acceptable TOML: {str(exc)[:120]}", source=src, hint=HINT) from None
+        key = long_integer_key(text)
+        if key is not None:
+            raise InvalidParams(f"has more than {MAX_DIGITS} digits", source=src, field=key,
+                                value="<an integer literal of thousands of digits>", hint=HINT) from None
+        what = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)[:120]
+        raise InvalidParams(f"is not acceptable TOML: {what}", source=src, hint=HINT) from None
 
 
 DATA_DIR = Path(__file__).parent / "data"

@@ -81,6 +81,16 @@ def rational_text(text: str, *, digits: int = MAX_RATIONAL_DIGITS) -> tuple[int,
     return num, den
 
 
+_LONG_INT = re.compile(r"^\s*([A-Za-z0-9_.\"'-]+)\s*=\s*[-+]?[0-9_]{1000,}", re.MULTILINE)
+
+
+def long_integer_key(text: str) -> str | None:
+    """The key of a TOML line holding an integer literal too long for Python's int() (>= 4300 digits), for an
+    error message that names it."""
+    m = _LONG_INT.search(text)
+    return None if m is None else m[1].strip("\"'")
+
+
 # -- JSON -------------------------------------------------------------------------------------------------
 class _JSONLimit(Exception):
     pass

@@ -65,8 +65,13 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         raise _fail("must be a short name starting with a letter (letters, digits, '_', '-', '.')", src, "name", name)
     if name in BUILTIN:
         raise _fail(f"{name!r} is the id of a built-in protocol; choose another name", src, "name", name)
+    shipped = shipped_variants()
+    if name in shipped and not _same_file(src, shipped[name]):
+        raise _fail(f"{name!r} is the name of a shipped variant ({shipped[name].name}); a user variant cannot "
+                    "redefine it (its results and counterexamples would be taken for the shipped one's)", src,
+                    "name", name, hint="Choose another name, e.g. my-" + name + ".")
     base_name = data["extends"]
-    valid_bases = list(BUILTIN) + list(shipped_variants())
+    valid_bases = list(BUILTIN) + list(shipped)
     if not isinstance(base_name, str) or base_name not in valid_bases:
         raise _fail("is not a known protocol", src, "extends", base_name,
                     hint=did_you_mean(str(base_name), valid_bases))
@@ -110,11 +115,11 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         t = _table(spec, field=field, src=src)
         _keys(t, ("distance", "a"), prefix=f"{field}.", src=src)
         dist = t.get("distance", rules[key].distance)
-        if dist not in distances:
+        if not isinstance(dist, str) or dist not in distances:
             raise _fail("is not a distance of the variant", src, f"{field}.distance", dist,
                         hint=did_you_mean(str(dist), list(distances)))
         a = t.get("a", rules[key].a)
-        if a not in ("a_i", "a_h"):
+        if not isinstance(a, str) or a not in ("a_i", "a_h"):
             raise _fail("must be 'a_i' or 'a_h'", src, f"{field}.a", a)
         rules[key] = Rule(dist, a, f"variant {name}")
 
@@ -145,7 +150,7 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         if clip is not None and not isinstance(clip, bool):
             raise _fail("must be true or false", src, "prediction.clip", clip)
         accel = t.get("accel", prediction.accel)
-        if accel is not None and accel not in ("rule", "hardest"):
+        if accel is not None and (not isinstance(accel, str) or accel not in ("rule", "hardest")):
             raise _fail("must be 'rule' or 'hardest'", src, "prediction.accel", accel)
         prediction = Prediction(speed, advance, clip, accel, f"variant {name}")
 
@@ -158,7 +163,7 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         _keys(t, ("distance", "args", "extra", "strict"), prefix=f"{field}.", src=src)
         old = conditions[cid]
         dist = t.get("distance", old.distance)
-        if dist not in distances:
+        if not isinstance(dist, str) or dist not in distances:
             raise _fail("is not a distance of the variant", src, f"{field}.distance", dist,
                         hint=did_you_mean(str(dist), list(distances)))
         cargs: dict[str, sp.Expr] = dict(old.args) if dist == old.distance else {}
@@ -182,6 +187,13 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
     return proto
 
 
+def _same_file(a: str | Path, b: str | Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except (OSError, RuntimeError):
+        return False
+
+
 def load_variant(path: str | Path, *, seen: tuple[str, ...] = ()) -> Protocol:
     """Load and validate a variant TOML file."""
     src = str(path)
@@ -199,4 +211,10 @@ def load_variant(path: str | Path, *, seen: tuple[str, ...] = ()) -> Protocol:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidVariant(f"is not valid TOML: {exc}", source=src, hint=HINT) from None
+    except (ValueError, RecursionError) as exc:  # e.g. an integer literal of more than 4300 digits
+        from .safeio import long_integer_key
+
+        key = long_integer_key(text)
+        what = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)[:120]
+        raise InvalidVariant(f"is not acceptable TOML: {what}", source=src, field=key, hint=HINT) from None
     return variant_from_mapping(data, src=src, seen=seen)

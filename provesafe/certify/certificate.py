@@ -366,6 +366,13 @@ def _expected(data: Mapping[str, Any], claims: Sequence[str] | None, rule_keys: 
         raise InvalidCertificate(f"the parameters cannot be rebuilt: {exc.message}",
                                  field=f"params.{exc.field}" if exc.field else "params", value=exc.value,
                                  hint=HINT) from None
+    from ..domain import check_domain
+
+    try:
+        check_domain(protocol, file_params)
+    except ProvesafeError as exc:
+        raise InvalidCertificate(f"the protocol cannot be evaluated with these params: {exc.paragraph()}",
+                                 field="protocol", hint=HINT) from None
     if params is not None and _values(params) != _values(file_params):
         out.failures.append(f"the certificate is for other parameter values than {params.name!r}: "
                             f"{_values(file_params)}")

@@ -517,6 +517,15 @@ def validate_model(cx: Counterexample, src: Source) -> None:
                 raise src.fail(f"{field}.hv_actions.{k}[{j}].accel", "an HV's acceleration must be within "
                                f"[a_min, a_max] = [{exact_text(p.hv.a_min)}, {exact_text(p.hv.a_max)}] m/s^2",
                                exact_text(seg.accel))
+    protocol = _protocol_for(cx)
+    if protocol is not None:  # its expressions must be real on the domain of these params (else no replay)
+        from ..domain import check_domain
+        from ..errors import ProvesafeError
+
+        try:
+            check_domain(protocol, p)
+        except ProvesafeError as exc:
+            raise src.fail("protocol", f"cannot be replayed with these params: {exc.paragraph()}") from None
     lanes = {v.lane for v in sc.vehicles}
     single = lanes == {0} and all(v.target_lane is None for v in sc.vehicles)
     for lane, segs in sc.leader.items():
@@ -526,8 +535,7 @@ def validate_model(cx: Counterexample, src: Source) -> None:
         front = column[0]
         vc = p.vehicle(front.cls)
         lo = vc.a_min
-        protocol = _protocol_for(cx) if single else None
-        if protocol is not None:
+        if single and protocol is not None:
             from .strategies import ScenarioSpace
 
             space = ScenarioSpace(protocol, (p,), cx.interpretation)

@@ -53,6 +53,13 @@ def run(args: argparse.Namespace) -> int:
 
     common = load_common(args)
     jobs = positive_int("--workers", args.workers, maximum=64)
+    if args.write_proofs:  # checked before any work: a wrong folder must not cost the proofs
+        from ..safeio import require_component, writable_dir
+
+        writable_dir(args.write_proofs, field="--write-proofs")
+        require_component(common.protocol.id, what="the protocol id", field="--variant")
+        for params in common.params:
+            require_component(params.name, what="the params name", field="--params")
     code = 0
     for params in common.params:
         result = run_prove(common.protocol, params, common.interpretation, obligations=args.obligation,

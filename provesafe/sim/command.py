@@ -9,6 +9,7 @@ from typing import Any
 
 from ..cliutil import add_common, emit, load_common
 from ..errors import EXIT_OK, EXIT_REFUTED, UsageError
+from ..safeio import replace_atomic, writable_dir, writable_file
 from .scenarios import SCENARIOS
 
 
@@ -36,12 +37,22 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario not in SCENARIOS:
         raise UsageError(f"unknown scenario; choose one of {', '.join(SCENARIOS)}", field="SCENARIO",
                          value=args.scenario)
+    if args.scenario == "fig4" and (args.out or args.exact):
+        raise UsageError("fig4 is a sweep of many float runs: it writes no trace and has no exact mode",
+                         field="--out" if args.out else "--exact", value=args.out if args.out else None,
+                         hint="Use --plot FILE for fig4, or another scenario for --out / --exact.")
+    # output paths are checked before the run, so a wrong path never costs the simulation
+    if args.plot:
+        writable_file(args.plot, field="--plot", suffixes=(".png", ".pdf", ".svg"))
+    if args.out:
+        writable_dir(args.out, field="--out")
     common = load_common(args)
     params = common.params[0]
     if args.scenario == "fig4":
         points = fig4(common.protocol, params, common.interpretation, short=args.short)
         if args.plot:
-            plot_fig4(points, args.plot)
+            with replace_atomic(args.plot) as tmp:
+                plot_fig4(points, tmp)
         text = "\n".join(["IV share  throughput[veh/h]  spacing[m]  speed[m/s]  platoons formed"] +
                          [f"{100 * p.share:7.0f}%  {p.throughput:17.1f}  {p.spacing:10.3f}  {p.speed:10.3f}  "
                           f"{p.formed}" for p in points])
@@ -57,10 +68,13 @@ def run(args: argparse.Namespace) -> int:
         scenario = two_vehicle(steps=100 if args.short else 400)
     trace = simulate(scenario, common.protocol, params, common.interpretation, exact=args.exact)
     if args.plot and args.scenario == "fig5":
-        plot_fig5(trace, args.plot)
-        plot_lane_strip(trace, Path(args.plot).with_name(Path(args.plot).stem + "-lanes.png"))
+        with replace_atomic(args.plot) as tmp:
+            plot_fig5(trace, tmp)
+        with replace_atomic(Path(args.plot).with_name(Path(args.plot).stem + "-lanes.png")) as tmp:
+            plot_lane_strip(trace, tmp)
     elif args.plot:
-        plot_trace(trace, args.plot)
+        with replace_atomic(args.plot) as tmp:
+            plot_trace(trace, tmp)
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)
         save_trace(trace, Path(args.out) / f"{scenario.name}.npz")

@@ -35,6 +35,14 @@ v_max = 42
 """
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _imported() -> None:
+    """Import every command module once, so that a timed test times the work, not the imports."""
+    from provesafe.cli import build_parser
+
+    build_parser()
+
+
 @dataclass
 class Run:
     code: int
