@@ -60,9 +60,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProvesafeError as exc:
         sys.stderr.write(f"provesafe: error: {exc.paragraph()}\n")
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM during a report (report.build.Interrupted)
         sys.stderr.write("provesafe: interrupted; results already written are complete.\n")
-        return 130
+        return 128 + int(getattr(exc, "signum", 2))
     except BrokenPipeError:
         return 0
 

@@ -10,10 +10,9 @@ from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..verdict import write_atomic, write_json_atomic
+from .build import AUDIT_SCHEMA as SCHEMA
 from .build import ReportResult, Settings, build_report
 from .verdicts import Row
-
-SCHEMA = "provesafe.audit/1"
 
 
 @dataclass
@@ -99,12 +98,43 @@ def audit(
     out_dir: str | Path,
     interpretation: Interpretation | None = None,
     settings: Settings | None = None,
+    force: bool = False,
 ) -> AuditResult:
-    """Run the same engines on both protocols and write a side-by-side report into *out_dir*."""
-    from . import stages
+    """Run the same engines on both protocols and write a side-by-side report into *out_dir* (atomically: the
+    folder appears complete or not at all; a non-empty folder that is not a previous audit needs *force*)."""
+    from .build import AUDIT_KIND, check_out_dir, interruptible
 
     settings = settings or Settings()
     out = Path(out_dir)
+    check_out_dir(out, AUDIT_KIND, force=force)
+    with interruptible():
+        return _audit(variant, baseline, params, out, interpretation, settings)
+
+
+def _audit(variant: Protocol, baseline: Protocol, params: Params, out: Path, interpretation: Interpretation | None,
+           settings: Settings) -> AuditResult:
+    """Build the audit in a temporary sibling of *out* and move it into place when complete (atomic)."""
+    import shutil
+
+    from .build import _swap_into_place, temporary_sibling
+
+    tmp = temporary_sibling(out)
+    try:
+        result = _audit_into(variant, baseline, params, tmp, interpretation, settings)
+        _swap_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    result.out_dir = out
+    result.baseline.out_dir = out / "baseline"
+    result.variant.out_dir = out / "variant"
+    return result
+
+
+def _audit_into(variant: Protocol, baseline: Protocol, params: Params, out: Path,
+                interpretation: Interpretation | None, settings: Settings) -> AuditResult:
+    from . import stages
+
     base = build_report(baseline, params, out_dir=out / "baseline", interpretation=interpretation, settings=settings)
     var = build_report(variant, params, out_dir=out / "variant", interpretation=interpretation, settings=settings)
     changes, new_ref, volume = compare(base, var)

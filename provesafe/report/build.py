@@ -3,20 +3,33 @@
 Stages (each with a progress line): prove, certify, hunt, scenarios, render. The folder is built in
 a temporary sibling and renamed into place, so an interrupted run leaves the previous report (or
 nothing), never a half-written one.
+
+Output safety: ``check_out_dir`` refuses (before any work) a path that is a file, or a non-empty folder that is
+not a previous report of the same kind, unless ``force``; a user's file is never renamed or removed.
+Interruption: SIGINT and SIGTERM stop the stage workers (terminated, not waited for), remove the temporary
+folder and leave the previous report in place; a second SIGINT exits at once. Workers ignore SIGINT (the main
+process decides) and exit by themselves when the main process dies (even by SIGKILL); temporary folders of a
+run that died are removed by the next run into the same folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
+import os
+import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..errors import UsageError
 from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
@@ -81,14 +94,110 @@ def default_out_dir(protocol: Protocol, params: Params) -> Path:
     return Path("reports") / f"{protocol.id}-{params.name}"
 
 
+REPORT_KIND = "report"
+AUDIT_KIND = "audit"
+
+
+def previous_kind(folder: Path) -> str | None:
+    """``report`` / ``audit`` when *folder* holds a previous provesafe report / audit, else None."""
+    from ..safeio import load_json
+    from .verdicts import SCHEMA
+
+    def fail(msg: str) -> Exception:
+        return UsageError(msg)
+
+    for name, kind, schema in (("verdicts.json", REPORT_KIND, SCHEMA), ("audit.json", AUDIT_KIND, AUDIT_SCHEMA)):
+        path = folder / name
+        if path.is_file():
+            try:
+                doc = load_json(path, fail, max_bytes=200_000_000)  # type: ignore[arg-type]
+            except UsageError:
+                return None
+            if isinstance(doc, dict) and doc.get("schema") == schema:
+                return kind
+    return None
+
+
+AUDIT_SCHEMA = "provesafe.audit/1"
+
+
+def check_out_dir(out: Path, kind: str, *, force: bool = False, field: str = "--out") -> None:
+    """Refuse, before any work, an output path that would destroy something that is not ours.
+
+    A file is never replaced; a non-empty folder only when it holds a previous provesafe *kind* (``report`` or
+    ``audit``), or with ``force``. The parent folder must be writable.
+    """
+    from ..safeio import writable_dir
+
+    if out.exists() and not out.is_dir():
+        raise UsageError("is a file: a report is a folder, and provesafe never replaces or renames a file of yours",
+                         field=field, value=str(out), hint="Give the path of a folder (new, empty, or a previous "
+                         "report).")
+    writable_dir(out.parent if str(out.parent) else Path("."), field=field)
+    if out.is_dir() and not force and any(p for p in out.iterdir() if not _ours_temporary(p.name)):
+        found = previous_kind(out)
+        if found != kind:
+            what = f"a previous {found}, not a {kind}" if found else f"not a previous provesafe {kind}"
+            raise UsageError(f"is a non-empty folder and {what}: writing the {kind} there would delete what it holds",
+                             field=field, value=str(out),
+                             hint="Choose a new or empty folder, or pass --force to replace the folder.")
+
+
+_TMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+
+
+def _ours_temporary(name: str) -> bool:
+    return bool(_TMP.match(name))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(out: Path) -> None:
+    """Remove temporary siblings ``.<name>.tmp-<pid>-*`` of *out* left by a run whose process is gone."""
+    if not out.parent.is_dir():
+        return
+    for p in out.parent.iterdir():
+        m = _TMP.match(p.name)
+        if m and m["name"] == out.name and p.is_dir() and not _alive(int(m["pid"])):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def temporary_sibling(out: Path) -> Path:
+    """A new temporary folder beside *out* named after this process (so a later run can tell it is stale)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)
+    return Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
+
+
 def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | None = None,
                  interpretation: Interpretation | None = None, settings: Settings | None = None,
-                 progress: Callable[[str], None] | None = None) -> ReportResult:
-    """Run every stage and write the report folder (default ``reports/<protocol>-<params>/``)."""
+                 progress: Callable[[str], None] | None = None, force: bool = False) -> ReportResult:
+    """Run every stage and write the report folder (default ``reports/<protocol>-<params>/``).
+
+    The folder is refused before any work when it is a file or a non-empty folder that is not a previous
+    report (``check_out_dir``; ``force`` replaces such a folder)."""
+    from ..safeio import require_component
+
     settings = settings or Settings()
+    require_component(protocol.id, what="the protocol id", field="--variant")
+    require_component(params.name, what="the params name", field="--params")
     out = Path(out_dir) if out_dir else default_out_dir(protocol, params)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    check_out_dir(out, REPORT_KIND, force=force)
+    with interruptible():
+        return _build(protocol, params, out, interpretation, settings, progress)
+
+
+def _build(protocol: Protocol, params: Params, out: Path, interpretation: Interpretation | None, settings: Settings,
+           progress: Callable[[str], None] | None) -> ReportResult:
+    tmp = temporary_sibling(out)
     try:
         (tmp / "figures").mkdir()
         rows: list[Row] = []
@@ -139,13 +248,18 @@ def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:
              "(a_h - a_i) term flipped, and the leader predicted with a^i_min."]
     if not path.exists() or not refuted:
         return lines
-    import json
+    from ..safeio import load_json
 
-    other = json.loads(path.read_text())
-    verdict: dict[str, set[str]] = {}
-    for r in other.get("verdicts", []):
-        if r["engine"] == "prove":
-            verdict.setdefault(r["id"], set()).add(r["verdict"])
+    try:
+        other = load_json(path, lambda m: UsageError(m), max_bytes=200_000_000)
+        verdict: dict[str, set[str]] = {}
+        for r in other["verdicts"]:
+            if r["engine"] == "prove":
+                verdict.setdefault(str(r["id"]), set()).add(str(r["verdict"]))
+    except (UsageError, KeyError, TypeError, AttributeError):
+        lines.append(f"Its committed report ({path.as_posix()}) cannot be read (not a verdicts file of this "
+                     "provesafe), so it is not compared here.")
+        return lines
     fixed = [i for i in refuted if verdict.get(i) and verdict[i] <= {"proved", "certified"}]
     still = [i for i in refuted if verdict.get(i) and "refuted" in verdict[i]]
     lines.append(f"In its committed report ({path.parent.as_posix()}/), the same engines prove " +
@@ -166,33 +280,103 @@ def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | Non
     """Run the stages (on ``settings.workers`` processes) and return them in stage order.
 
     Stages write into disjoint sub-folders of *root*, so running them side by side is safe; the
-    result does not depend on the order in which they finish.
+    result does not depend on the order in which they finish. SIGINT / SIGTERM terminate the workers at once
+    (see the module docstring).
     """
     names = [n for n in STAGES if n in settings.stages]
     done: dict[str, tuple[stages.StageOutcome, float]] = {}
     bar = _Bar(names) if sys.stderr.isatty() else None
-    import concurrent.futures as cf
     import multiprocessing
 
-    # Every stage runs in a fresh spawned process (max_tasks_per_child=1), whatever the number of workers:
+    # Every stage runs in a fresh spawned process (maxtasksperchild=1), whatever the number of workers:
     # a stage's output then depends only on its inputs, not on which stage ran before it in the same process
     # (engines keep caches whose float round-off can steer a Hypothesis search), so a report is reproducible
     # with any --workers. The longest stage goes first; the others queue behind on the second worker.
     order = sorted(names, key=lambda n: 0 if n == "prove" else 1)
     ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=max(1, settings.workers), mp_context=ctx,
-                                max_tasks_per_child=1) as pool:
-        futures = {pool.submit(_timed_stage, n, protocol, params, interp, settings, root): n for n in order}
-        for fut in cf.as_completed(futures):
-            name = futures[fut]
-            if progress:
-                progress(name)
-            done[name] = fut.result()
+    with interruptible():
+        pool = ctx.Pool(processes=max(1, min(settings.workers, len(order) or 1)), maxtasksperchild=1,
+                        initializer=_worker_init, initargs=(os.getpid(),))
+        try:
+            pending = {n: pool.apply_async(_timed_stage, (n, protocol, params, interp, settings, root))
+                       for n in order}
+            while pending:
+                finished = [n for n, r in pending.items() if r.ready()]
+                if not finished:
+                    time.sleep(0.1)  # short waits: a signal is handled at once
+                    continue
+                for name in finished:
+                    done[name] = pending.pop(name).get()
+                    if progress:
+                        progress(name)
+                    if bar:
+                        bar.finish(name, done[name][1])
+            pool.close()
+        except BaseException:
+            pool.terminate()  # stop the workers now; never wait for a running stage
+            raise
+        finally:
+            pool.join()
             if bar:
-                bar.finish(name, done[name][1])
-    if bar:
-        bar.close()
+                bar.close()
     return {n: done[n] for n in names}
+
+
+def _worker_init(parent: int) -> None:
+    """In each stage worker: ignore SIGINT (the main process stops the workers), and exit when the main
+    process is gone (killed by SIGKILL, say) instead of computing on for nobody."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM: the run stops (``signum`` says which)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+_SIGNALS = {"depth": 0, "hits": 0}
+
+
+@contextlib.contextmanager
+def interruptible() -> Any:
+    """SIGINT and SIGTERM raise ``Interrupted`` in the main thread (so the caller stops its workers and removes
+    its temporary folder); a second signal while that cleanup runs exits the process at once. Re-entrant: the
+    outermost block installs the handlers and restores the previous ones."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if _SIGNALS["depth"]:
+        _SIGNALS["depth"] += 1
+        try:
+            yield
+        finally:
+            _SIGNALS["depth"] -= 1
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        _SIGNALS["hits"] += 1
+        if _SIGNALS["hits"] > 1:
+            os._exit(128 + signum)
+        raise Interrupted(signum)
+
+    _SIGNALS.update(depth=1, hits=0)
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        _SIGNALS.update(depth=0, hits=0)
 
 
 class _Bar:
@@ -214,11 +398,15 @@ class _Bar:
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:
-    """Replace *out* by *tmp* with renames (the old report stays until the new one is complete)."""
+    """Replace the folder *out* (a previous report, checked by ``check_out_dir``) by *tmp* with renames: the old
+    report stays until the new one is complete, then is removed. Never called on a file."""
     old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{time.time_ns()}")
+    if out.is_dir():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
+        os.rmdir(old)
         out.rename(old)
+    elif out.exists():  # pragma: no cover - check_out_dir refuses files before any work
+        raise UsageError("is a file", field="--out", value=str(out))
     tmp.rename(out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)

@@ -12,12 +12,25 @@ from .build import STAGES, Settings, build_report, default_out_dir
 
 
 def _settings(args: argparse.Namespace) -> Settings:
-    stages = tuple(s.strip() for s in args.stages.split(",")) if args.stages else STAGES
-    for s in stages:
-        if s not in STAGES:
-            raise UsageError(
-                f"{s!r} is not a stage", field="--stages", value=args.stages, hint=f"Stages: {', '.join(STAGES)}."
-            )
+    if args.stages is None:
+        stages = STAGES
+    else:
+        stages = tuple(s.strip() for s in args.stages.split(","))
+        if not any(stages):
+            raise UsageError("names no stage (an empty list would silently run none or all)", field="--stages",
+                             value=args.stages, hint=f"Give a comma-separated subset of {', '.join(STAGES)}, or "
+                             "leave --stages out for all of them.")
+        for s in stages:
+            if s not in STAGES:
+                raise UsageError(f"{s!r} is not a stage", field="--stages", value=args.stages,
+                                 hint=f"Stages: {', '.join(STAGES)}.")
+        if len(set(stages)) != len(stages):
+            raise UsageError("names a stage twice", field="--stages", value=args.stages,
+                             hint="Give each stage once.")
+    if args.known not in (None, "none") and "hunt" not in stages:
+        raise UsageError("is given but the hunt stage does not run (only the hunt replays stored "
+                         "counterexamples)", field="--known", value=args.known,
+                         hint="Add hunt to --stages, or leave --known out.")
     return Settings(
         seed=args.seed,
         hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
@@ -41,22 +54,40 @@ def _known_dir(value: str | None) -> str | None:
     return value
 
 
+def _report_out(args: argparse.Namespace, protocol: Any, params: Any, many: bool) -> Path:
+    if args.out and not many:
+        return Path(args.out)
+    if args.out:
+        return Path(args.out) / f"{protocol.id}-{params.name}"
+    return default_out_dir(protocol, params)
+
+
 def run_report(args: argparse.Namespace) -> int:
+    from ..safeio import require_component
+    from .build import REPORT_KIND, check_out_dir
+
     common = load_common(args)
     settings = _settings(args)
+    many = len(common.params) > 1
+    if args.update_readme and many:
+        raise UsageError("takes the summary of one report, but --grid makes several", field="--update-readme",
+                         value=args.update_readme, hint="Use --params for the README's report.")
+    if args.update_readme:
+        _check_readme(Path(args.update_readme))
+    require_component(common.protocol.id, what="the protocol id", field="--variant")
+    outs = []
+    for params in common.params:  # every output folder is checked before any work starts
+        require_component(params.name, what="the params name", field="--params/--grid")
+        out = _report_out(args, common.protocol, params, many)
+        check_out_dir(out, REPORT_KIND, force=args.force)
+        outs.append(out)
+    if len(set(outs)) != len(outs):
+        raise UsageError("two parameter sets would write the same report folder", field="--grid", value=args.grid)
     results = []
-    for params in common.params:
-        out = (
-            Path(args.out)
-            if args.out and len(common.params) == 1
-            else (
-                Path(args.out) / f"{common.protocol.id}-{params.name}"
-                if args.out
-                else default_out_dir(common.protocol, params)
-            )
-        )
+    for params, out in zip(common.params, outs, strict=True):
         res = build_report(
-            common.protocol, params, out_dir=out, interpretation=common.interpretation, settings=settings
+            common.protocol, params, out_dir=out, interpretation=common.interpretation, settings=settings,
+            force=args.force,
         )
         results.append(res)
     payload: dict[str, Any] = {
@@ -81,6 +112,17 @@ def run_report(args: argparse.Namespace) -> int:
     return EXIT_REFUTED if any(r.refuted for r in results) else EXIT_OK
 
 
+def _check_readme(path: Path) -> None:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"cannot be read ({exc.__class__.__name__})", field="--update-readme",
+                         value=str(path)) from None
+    if START not in text or END not in text:
+        raise UsageError("has no summary markers", field="--update-readme", value=str(path),
+                         hint=f"Add the lines {START} and {END} where the summary belongs.")
+
+
 START, END = "<!-- summary:start -->", "<!-- summary:end -->"
 
 
@@ -88,14 +130,8 @@ def update_readme(path: Path, result: Any) -> None:
     """Replace the block between the summary markers of *path* by the report's summary and counts."""
     from ..verdict import write_atomic
 
+    _check_readme(path)
     text = path.read_text(encoding="utf-8")
-    if START not in text or END not in text:
-        raise UsageError(
-            "has no summary markers",
-            field="--update-readme",
-            value=str(path),
-            hint=f"Add the lines {START} and {END} where the summary belongs.",
-        )
     rel = result.out_dir.as_posix()
     lines = [
         START,
@@ -112,16 +148,28 @@ def update_readme(path: Path, result: Any) -> None:
 
 def run_audit(args: argparse.Namespace) -> int:
     from ..protocols import get_protocol
+    from ..safeio import require_component
     from .audit import audit
+    from .build import AUDIT_KIND, check_out_dir
 
     args.variant = args.VARIANT
     common = load_common(args)
     baseline = get_protocol(args.against)
+    from ..domain import check_domain
+
+    for params in common.params:
+        check_domain(baseline, params)
     settings = _settings(args)
+    if args.update_readme:
+        raise UsageError("applies to provesafe report only", field="--update-readme", value=args.update_readme)
     code = EXIT_OK
     lines = []
     payload = []
-    for params in common.params:
+    outs = []
+    for proto in (common.protocol, baseline):
+        require_component(proto.id, what="the protocol id", field="VARIANT/--against")
+    for params in common.params:  # every output folder is checked before any work starts
+        require_component(params.name, what="the params name", field="--params/--grid")
         out = (
             Path(args.out)
             if args.out
@@ -129,8 +177,12 @@ def run_audit(args: argparse.Namespace) -> int:
         )
         if len(common.params) > 1:
             out = out / params.name
+        check_out_dir(out, AUDIT_KIND, force=args.force)
+        outs.append(out)
+    for params, out in zip(common.params, outs, strict=True):
         res = audit(
-            common.protocol, baseline, params, out_dir=out, interpretation=common.interpretation, settings=settings
+            common.protocol, baseline, params, out_dir=out, interpretation=common.interpretation, settings=settings,
+            force=args.force,
         )
         if res.worse:
             code = EXIT_REFUTED
@@ -169,6 +221,9 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
                    "'none': no replay of stored files)")
     p.add_argument("--update-readme", metavar="FILE", default=None, help=argparse.SUPPRESS)
     p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
+    p.add_argument("--force", action="store_true",
+                   help="replace a non-empty --out folder that is not a previous report/audit (a file is never "
+                        "replaced)")
 
 
 def register(sub: Any) -> None:
@@ -179,8 +234,9 @@ def register(sub: Any) -> None:
     a = sub.add_parser("audit", help="audit a protocol variant against a baseline (default: the paper's lmk)")
     a.add_argument("VARIANT", help="a variant TOML file or shipped variant name")
     a.add_argument("--against", default="lmk", help="the baseline protocol (default lmk)")
-    a.add_argument("--params", metavar="P", help="params file or shipped name (default paper)")
-    a.add_argument("--grid", metavar="G", help="grid file")
+    which = a.add_mutually_exclusive_group()
+    which.add_argument("--params", metavar="P", help="params file or shipped name (default paper)")
+    which.add_argument("--grid", metavar="G", help="grid file")
     a.add_argument("--interpretation", default=None)
     a.add_argument("--format", choices=("text", "json"), default="text")
     _budget_args(a)
