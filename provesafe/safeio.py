@@ -4,7 +4,8 @@ Every file a user hands provesafe is hostile until checked: this module bounds w
 before any engine sees a value.
 
 * ``load_json(path, ...)``: size-limited, no integer literal over ``MAX_INT_DIGITS`` digits, no NaN/Infinity
-  literals, nesting at most ``MAX_JSON_DEPTH`` levels; any problem is the caller's error class naming the file.
+  literals, no key twice in one object (json would keep the last one silently), nesting at most
+  ``MAX_JSON_DEPTH`` levels; any problem is the caller's error class naming the file.
 * ``decimal_ok`` / ``rational_text``: digit counts and decimal exponents bounded (``1e999999999`` would
   otherwise build a billion-digit integer and hang).
 * ``safe_component(name)``: a name that becomes one file-name component (no ``.``/``..``, no separators).
@@ -113,6 +114,15 @@ def _parse_constant(text: str) -> Any:
     raise _JSONLimit(f"{text} is not a JSON number")
 
 
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:  # json would silently keep the last one
+            raise _JSONLimit(f"the key {k[:60]!r} appears twice in one object")
+        out[k] = v
+    return out
+
+
 def json_depth(data: Any) -> int:
     """The nesting depth of parsed JSON (iterative: a deep value cannot exhaust the stack)."""
     deepest = 0
@@ -131,7 +141,8 @@ def json_depth(data: Any) -> int:
 def parse_json(text: str, fail: Callable[[str], ProvesafeError], *, max_depth: int = MAX_JSON_DEPTH) -> Any:
     """Parse JSON text with the limits of this module; ``fail(message)`` builds the error to raise."""
     try:
-        data = json.loads(text, parse_int=_parse_int, parse_float=_parse_float, parse_constant=_parse_constant)
+        data = json.loads(text, parse_int=_parse_int, parse_float=_parse_float, parse_constant=_parse_constant,
+                          object_pairs_hook=_no_duplicates)
     except _JSONLimit as exc:
         raise fail(f"is not acceptable JSON: {exc}") from None
     except RecursionError:

@@ -61,8 +61,9 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         if key not in data:
             raise _fail("is required but missing", src, key)
     name = data["name"]
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise _fail("must be a short name starting with a letter (letters, digits, '_', '-', '.')", src, "name", name)
+    if not isinstance(name, str) or not _NAME.match(name) or ".." in name:
+        raise _fail("must be a short name starting with a letter (letters, digits, '_', '-', '.'; no '..': it becomes "
+                    "part of file names)", src, "name", name)
     if name in BUILTIN:
         raise _fail(f"{name!r} is the id of a built-in protocol; choose another name", src, "name", name)
     shipped = shipped_variants()

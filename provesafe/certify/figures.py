@@ -14,6 +14,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from ..safeio import replace_atomic
+
 COLOURS = {"certified": "#2e7d32", "refuted": "#c62828", "unknown": "#f9a825", "vacuous": "#bdbdbd"}
 
 
@@ -66,7 +68,8 @@ def heatmaps(cert: Mapping[str, Any], out_dir: str | Path, *, claim: str = "brak
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{cert['params'].get('name', 'params')}-{claim}.png"
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with replace_atomic(path) as tmp:  # readers never see half a figure
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return [path]
 
@@ -98,6 +101,7 @@ def grid_summary(results: Sequence[Mapping[str, Any]], path: str | Path) -> Path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with replace_atomic(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path

@@ -80,16 +80,23 @@ def params_file(tmp_path: Path, old: str | None = None, new: str | None = None, 
     return write(tmp_path / name, text)
 
 
+def tiny_params() -> Any:
+    """The paper's params with a horizon of 2 slots: the claims have 2 margins instead of 10, so certifying and
+    re-checking them takes a tenth of the time."""
+    from provesafe.params import load_params
+
+    return load_params("paper").with_(horizon=2, name="tiny")
+
+
 def tiny_certificate(box: dict[str, tuple[Fraction, Fraction]] | None = None,
                      claims: tuple[str, ...] = ("prediction-sound",)) -> dict[str, Any]:
-    """A small real certificate: claims on the single.hv row of the paper, default reading, 2 cells, depth 1."""
+    """A small real certificate: claims on the single.hv row, default reading, 2 cells, depth 1, horizon 2."""
     from provesafe.certify.certificate import certificate
     from provesafe.certify.run import certify
     from provesafe.interpretations import Interpretation
-    from provesafe.params import load_params
     from provesafe.protocols import get_protocol
 
-    res = certify(get_protocol("lmk"), load_params("paper"), Interpretation(), claims=list(claims),
+    res = certify(get_protocol("lmk"), tiny_params(), Interpretation(), claims=list(claims),
                   rule_keys=["single.hv"], cells=2, depth=1, crosscheck=False, keep_cells=True, box=box)
     return json.loads(json.dumps(certificate(res)))
 

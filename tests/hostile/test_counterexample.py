@@ -15,7 +15,15 @@ BASE = ROOT / "counterexamples" / "lmk" / "invariant" / "e08d86d44d56.json"  # 2
 
 
 def _doc() -> dict[str, Any]:
-    return json.loads(BASE.read_text())
+    """The committed file with a 2-slot MPC horizon (the same violation; a tenth of the replay cost), its
+    (schema 1) hash recomputed."""
+    from provesafe.hunt.counterexample import counterexample_from_dict
+
+    doc = json.loads(BASE.read_text())
+    doc["params"]["horizon"] = 2
+    doc.pop("hash")
+    doc["hash"] = counterexample_from_dict(doc).short_hash()
+    return doc
 
 
 def _write(tmp_path: Path, doc: dict[str, Any], name: str = "cx.json", keep_hash: bool = False) -> Path:
@@ -144,12 +152,22 @@ def test_legacy_file_with_tampered_margin_is_a_mismatch(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("text", ["[" * 50_000 + "]" * 50_000, '{"schema": ' + "1" * 6000 + "}",
-                                  '{"schema": NaN}', "\x00\x01", ""])
+                                  '{"schema": NaN}', "\x00\x01", "", '{"a": 1, "a": 2}'])
 def test_hostile_json_is_refused(capsys, tmp_path, text):
     path = tmp_path / "cx.json"
     path.write_text(text)
     code, out = _replay(capsys, path)
     assert 2 == code and "MALFORMED" in out
+
+
+def test_a_repeated_key_is_refused_not_silently_resolved(capsys, tmp_path):
+    """{"d0.sign": "raw", "d0.sign": "floor"} would keep the last reading silently."""
+    text = json.dumps(_doc()).replace('"choices": {}', '"choices": {"d0.sign": "raw", "d0.sign": "floor"}')
+    assert "d0.sign" in text
+    path = tmp_path / "cx.json"
+    path.write_text(text)
+    code, out = _replay(capsys, path)
+    assert 2 == code and "appears twice" in out
 
 
 def test_planted_files_never_make_a_property_known(tmp_path):

@@ -100,7 +100,7 @@ def test_wrong_output_paths_fail_before_any_work(capsys, tmp_path):
         (["hunt", "--max-examples", "1", "--out", bad], "--out"),
         (["certify", "--claim", "prediction-sound", "--rule", "single.hv", "--out", bad], "--out"),
         (["prove", "--params", p, "--write-proofs", bad], "--write-proofs"),
-        (["replay", SMALL_CX, "--plot", bad], "--plot"),
+        (["replay", SMALL_CX, "--plot", bad], "--plot"),  # refused before the (slow) replay
         (["simulate", "two-vehicle", "--short", "--out", bad], "--out"),
         (["simulate", "two-vehicle", "--short", "--plot", bad / "f.png"], "--plot"),
         (["simulate", "two-vehicle", "--short", "--plot", tmp_path], "--plot"),
@@ -186,8 +186,10 @@ def _start_report(tmp_path: Path) -> tuple[subprocess.Popen[str], Path, set[int]
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupting_a_report_stops_its_workers_and_cleans_up(tmp_path, sig):
+def test_interrupting_a_report_stops_its_workers_and_cleans_up(tmp_path):
+    """SIGINT to the main process (not to its group): the workers stop, the previous report stays, no temporary
+    folder is left (SIGTERM takes the same path: test_sigterm_takes_the_interrupt_path)."""
+    sig = signal.SIGINT
     proc, out, workers = _start_report(tmp_path)
     before = snapshot(out)
     t0 = time.monotonic()
@@ -227,6 +229,18 @@ with interruptible():
         time.sleep(60)  # a slow clean-up: a second SIGINT must not wait for it
 sys.exit(0)
 """
+
+
+def test_sigterm_takes_the_interrupt_path(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", SECOND_SIGINT], stdout=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    assert proc.stdout is not None
+    assert "ready" == proc.stdout.readline().strip()
+    os.kill(proc.pid, signal.SIGTERM)
+    assert "cleaning up" == proc.stdout.readline().strip()  # raised as an interrupt: the clean-up runs
+    os.kill(proc.pid, signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert 128 + signal.SIGTERM == proc.returncode
 
 
 def test_a_second_sigint_exits_at_once(tmp_path):

@@ -33,7 +33,7 @@ def stored(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from provesafe.cli import main
 
     root = tmp_path_factory.mktemp("resume")
-    p = params_file(root)
+    p = params_file(root, "horizon = 10", "horizon = 2")  # short horizon: a fast run
     assert 1 == main([*BASE, "--params", str(p), "--out", str(root / "out")])
     return root
 
@@ -71,7 +71,7 @@ def test_any_difference_recomputes(stored, monkeypatch, capsys, what):
 
 
 def test_other_params_values_under_the_same_name_recompute(stored, monkeypatch, capsys, tmp_path):
-    other = params_file(tmp_path, "d_min = 2", "d_min = 3")  # also p.toml: the same result file name
+    other = params_file(tmp_path, "horizon = 10", "horizon = 3")  # also named paper: the same result file name
     _forbid(monkeypatch)
     with pytest.raises(Called):
         cli(capsys, *BASE, "--params", other, "--out", stored / "out", "--resume")
@@ -93,8 +93,8 @@ def test_a_malformed_stored_result_is_recomputed_not_fatal(stored, monkeypatch, 
 def test_interrupted_grid_keeps_every_finished_set(monkeypatch, capsys, tmp_path):
     """A grid interrupted in its second set keeps the first one's result and certificate; --resume then
     computes only the rest."""
-    grid = write(tmp_path / "g.toml", (Path(params_file(tmp_path)).read_text()
-                                      .replace('name = "paper"', 'name = "g"').replace("d_min = 2", "d_min = [2, 3]")))
+    grid = write(tmp_path / "g.toml", (Path(params_file(tmp_path)).read_text().replace('name = "paper"', 'name = "g"')
+                                      .replace("d_min = 2", "d_min = [2, 3]").replace("horizon = 10", "horizon = 2")))
     real = certify_command._task
     calls: list[str] = []
 
