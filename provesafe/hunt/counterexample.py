@@ -478,8 +478,8 @@ def validate_model(cx: Counterexample, src: Source) -> None:
     """The scenario is a run of the model with these params (InvalidCounterexample naming the field otherwise).
 
     Every vehicle's speed is within [0, v_max] of its class (eqs. (3)-(4)) and its position within
-    +-``MAX_POSITION``; no two vehicles of a lane start at the same position; a lane change targets another
-    lane and is requested within the run; every commanded acceleration is admissible: an HV's within
+    +-``MAX_POSITION``; no two vehicles of a lane start at the same position; a lane change targets a lane next
+    to the vehicle's and is requested within the run; every commanded acceleration is admissible: an HV's within
     [a^h_min, a^h_max], a front vehicle's within [a_min, a_max] of its class, and in a single-lane run no
     harder than the protocol lets the front vehicle brake (``ScenarioSpace.front_brake_limit``: an IV followed
     by an HV brakes with a^h_min at most, Theorem 2 (ii)); the run is short enough to replay exactly.
@@ -503,8 +503,9 @@ def validate_model(cx: Counterexample, src: Source) -> None:
             raise src.fail(f"{f}.x", f"vehicle {seen[(v.lane, v.x)]} starts at the same position in lane {v.lane}",
                            exact_text(v.x))
         seen[(v.lane, v.x)] = i
-        if v.target_lane is not None and v.target_lane == v.lane:
-            raise src.fail(f"{f}.target_lane", "must differ from the lane the vehicle is in", v.target_lane)
+        if v.target_lane is not None and abs(v.target_lane - v.lane) != 1:
+            raise src.fail(f"{f}.target_lane", f"must be a lane next to the vehicle's lane {v.lane} (one lane change)",
+                           v.target_lane)
         if v.request_at is not None and (v.target_lane is None or v.request_at > sc.steps):
             raise src.fail(f"{f}.request_at", "needs a target_lane and must be within the run", v.request_at)
     if sc.desired_speed is not None and not 0 <= sc.desired_speed <= max(p.iv.v_max, p.hv.v_max):

@@ -309,6 +309,19 @@ def test_malformed_files_exit_2_naming_the_problem(capsys, tmp_path):
     assert before == {k: v for k, v in snapshot(tmp_path).items()}
 
 
+@pytest.mark.parametrize("value", ["1e999999999", "1/1" + "0" * 450, "1e-300"])
+def test_absurd_numbers_in_the_certificate_params_are_refused_at_once(small_cert, value):
+    import time
+
+    cert = copy.deepcopy(small_cert)
+    cert["params"]["h"] = value
+    t0 = time.perf_counter()
+    with pytest.raises(InvalidCertificate) as err:
+        check(cert, **SCOPE)
+    assert time.perf_counter() - t0 < 10
+    assert "params.h" == err.value.field
+
+
 def test_check_option_conflicts_are_errors(capsys, tmp_path, small_cert):
     f = tmp_path / "c.json"
     f.write_text(json.dumps(small_cert))

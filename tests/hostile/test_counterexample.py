@@ -59,6 +59,7 @@ OUTSIDE_MODEL = [
     ("scenario.leader.1", lambda d: d["scenario"]["leader"].update({"1": [{"accel": "0", "slots": 1}]})),
     ("scenario.hv_actions.1", lambda d: d["scenario"]["hv_actions"].update({"1": [{"accel": "0", "slots": 1}]})),
     ("scenario.vehicles[1].target_lane", lambda d: d["scenario"]["vehicles"][1].update(target_lane=0)),
+    ("scenario.vehicles[1].target_lane", lambda d: d["scenario"]["vehicles"][1].update(lane=1, target_lane=-1)),
     ("scenario.steps", lambda d: d["scenario"].update(steps=99_999)),
     ("violation.step", lambda d: d["violation"].update(step=50)),
     ("params.h", lambda d: d["params"].update(h="1e-300")),

@@ -82,7 +82,8 @@ def test_bad_variant_is_refused_before_any_engine(capsys, tmp_path, case):
     body, key = VARIANTS[case]
     v = write(tmp_path / "v.toml", 'name = "mine"\nextends = "lmk"\n' + body)
     before = snapshot(tmp_path)
-    for command in (["prove", "--obligation", "d0.floor"], ["simulate", "two-vehicle", "--short"]):
+    for command in (["prove", "--obligation", "d0.floor"], ["simulate", "two-vehicle", "--short"],
+                    ["hunt", "--max-examples", "1", "--no-write"], ["certify", "--cells", "1"]):
         run = cli(capsys, *command, "--variant", v)
         assert 2 == run.code, run.err
         assert "variant file" in run.err

@@ -159,9 +159,9 @@ def _wait(cond, timeout: float) -> bool:  # type: ignore[no-untyped-def]
     return cond()
 
 
-def _start_report(tmp_path: Path) -> tuple[subprocess.Popen[str], Path, set[int]]:
+def _start_report(tmp_path: Path, *, early: bool = False) -> tuple[subprocess.Popen[str], Path, set[int]]:
     """A report (prove stage: minutes of work) into a folder holding a previous report; returns once its stage
-    worker runs."""
+    worker runs (early: as soon as its temporary folder exists, before the workers start)."""
     out = tmp_path / "r"
     write(out / "verdicts.json", json.dumps({"schema": "provesafe.verdicts/1", "verdicts": []}))
     write(out / "report.md", "the previous report\n")
@@ -179,7 +179,7 @@ def _start_report(tmp_path: Path) -> tuple[subprocess.Popen[str], Path, set[int]
                     workers.add(c)
             except OSError:
                 continue
-        return bool(workers) and any(p.name.startswith(".r.tmp-") for p in tmp_path.iterdir())
+        return (early or bool(workers)) and any(p.name.startswith(".r.tmp-") for p in tmp_path.iterdir())
 
     assert _wait(started, 120) and proc.poll() is None, "the report never started its stage worker"
     return proc, out, workers
@@ -229,6 +229,45 @@ with interruptible():
         time.sleep(60)  # a slow clean-up: a second SIGINT must not wait for it
 sys.exit(0)
 """
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_sigterm_in_the_first_moments_stops_the_report(tmp_path):
+    """SIGTERM while the report is still starting its workers: it stops promptly, cleans up, exit 143."""
+    proc, out, _ = _start_report(tmp_path, early=True)
+    before = snapshot(out)
+    t0 = time.monotonic()
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - t0 < 10
+    assert 128 + signal.SIGTERM == proc.returncode, err
+    assert "Traceback" not in err
+    assert before == snapshot(out)
+    assert _wait(lambda: not [c for c in _children(proc.pid)], 5)
+    assert [] == [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_an_audit_appears_complete_or_not_at_all(tmp_path, monkeypatch):
+    """An audit that fails half-way (after its baseline report) leaves the previous audit untouched and no
+    temporary folder."""
+    from provesafe.params import load_params
+    from provesafe.protocols import get_protocol
+    from provesafe.report import audit as audit_module
+
+    out = tmp_path / "a"
+    write(out / "audit.json", json.dumps({"schema": "provesafe.audit/1"}))
+    write(out / "audit.md", "the previous audit\n")
+    before = snapshot(out)
+
+    def half(variant, baseline, params, root, interpretation, settings):  # type: ignore[no-untyped-def]
+        write(root / "baseline" / "verdicts.json", "{}")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(audit_module, "_audit_into", half)
+    with pytest.raises(KeyboardInterrupt):
+        audit_module.audit(get_protocol("d0-margin"), get_protocol("lmk"), load_params("paper"), out_dir=out)
+    assert before == snapshot(out)
+    assert [] == [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_sigterm_takes_the_interrupt_path(tmp_path):
