@@ -3,8 +3,8 @@
 An ``unknown`` cell claims nothing, but it must not hide a counterexample at the points anyone would test
 first. The engine screens every cell still ``unknown`` after ``cells.decide`` (``close_unknown``): the margins
 and constraints are evaluated in floats at the corners and the centre of every such cell at once (numpy; the
-floats only choose which points to check), and the most negative float point of each cell is replayed exactly
-on the claim (``run.replay``); a confirmed one makes the cell ``refuted``.
+floats only choose which points to check), and the candidate points of each cell are replayed exactly on the
+claim (``run.replay``), most negative first; a confirmed one makes the cell ``refuted``.
 
 The certificate checker runs the same screen (``hidden_counterexamples``) with a stricter float threshold
 (``CHECK_BELOW`` and ``CHECK_ADMISSIBLE`` against the engine's ``ENGINE_BELOW`` / ``ENGINE_ADMISSIBLE``), so every
@@ -49,8 +49,9 @@ def _float_columns(points: Sequence[tuple[Fraction, ...]], dims: int) -> list[np
 def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: float,
                            admissible: float) -> dict[int, dict[str, Any]]:
     """For each cell (by index) whose screen confirms an exact counterexample: the replayed record
-    (``run.replay``) with the exact ``point`` added. At most one exact replay per cell (its most negative
-    float point among the candidates), so the cost is one numpy pass plus a few exact replays."""
+    (``run.replay``) with the exact ``point`` added. The candidates of a cell (float margin below *below*, float
+    constraints above *admissible*) are replayed most negative first until one is confirmed, so that whatever the
+    stricter checker confirms, the engine has confirmed at the same or an earlier candidate."""
     from .run import replay
 
     if not cells or not problem.margins:
@@ -82,14 +83,13 @@ def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: flo
     flagged = ok & (worst < below) & (label >= 0)
     out: dict[int, dict[str, Any]] = {}
     for ci in range(len(cells)):
-        idx = [ci * per + j for j in range(per) if flagged[ci * per + j]]
-        if not idx:
-            continue
-        best = min(idx, key=lambda i: (worst[i], i))
-        rec = replay(problem, points[best], labels[int(label[best])])
-        if rec is not None:
-            rec["point"] = points[best]
-            out[ci] = rec
+        idx = sorted((ci * per + j for j in range(per) if flagged[ci * per + j]), key=lambda i: (worst[i], i))
+        for i in idx:  # every candidate until one replays: the checker's candidates are a subset of the engine's
+            rec = replay(problem, points[i], labels[int(label[i])])
+            if rec is not None:
+                rec["point"] = points[i]
+                out[ci] = rec
+                break
     return out
 
 
