@@ -24,6 +24,8 @@ from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, decide
 from .crosscheck import crosscheck_outcome
 from .margins import NotReducible, Problem, enumerate_problems
 from .outcome import Outcome
+from .replay import replay
+from .screen import close_unknown
 
 DEFAULT_CELLS = 32
 DEFAULT_DEPTH = 8
@@ -37,40 +39,13 @@ def root_counts(problem: Problem, cells: int) -> list[int]:
     return [cells if n in ("v", "vL") else 2 for n in problem.names]
 
 
-def replay(problem: Problem, point: tuple[Fraction, ...], label: str) -> dict[str, Any] | None:
-    """The claim's full state at a cell point, re-checked on the original claim in exact arithmetic.
-
-    Returns the counterexample record, or None when the replay does not confirm it.
-    """
-    names = list(problem.names)
-    state: dict[str, Fraction] = {}
-    for var, expr in problem.state.items():
-        val = exact_function(expr, names)(*point)
-        if not isinstance(val, Fraction):
-            return None
-        state[var] = val
-    claim = problem.replay
-    vnames = [s.name for s in claim.variables]  # type: ignore[attr-defined]
-    args = [state[n] for n in vnames]
-    for b in claim.constraints:
-        val = exact_function(b.expr, vnames)(*args)
-        if not isinstance(val, Fraction) or val < 0 or (b.strict and val == 0):
-            return None
-    margin = exact_function(claim.margins[label], vnames)(*args)
-    if not isinstance(margin, Fraction) or margin >= 0:
-        return None
-    return {"state": {k: fstr(v) for k, v in state.items()},
-            "state_float": {k: float(v) for k, v in state.items()},
-            "margin": label, "value": fstr(margin), "value_float": float(margin),
-            "replayed": "exact rational replay on the claim: every constraint holds and the margin is < 0"}
-
-
 def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH, refine: int = 0,
           budget_s: float | None = None) -> Outcome:
     """Decide one problem over its box (budget_s: wall-clock seconds, then the rest is unknown)."""
     t0 = time.perf_counter()
     deadline = None if budget_s is None else time.monotonic() + budget_s
     d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline)
+    close_unknown(problem, d.cells)  # no unknown cell hides a counterexample at a corner or its centre
     counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
     volume = {s: Fraction(0) for s in counts}
     for c in d.cells:
@@ -194,11 +169,23 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
         first_id.setdefault(fp, f"{p.id}[{p.interpretation.label()}]")
         results.append(_obligation(o, p, shared, 0.0 if shared else o.seconds))
     meta: dict[str, Any] = {"cells": cells, "depth": depth, "problems": len(problems),
-                            "distinct_problems": len(unique), "seconds": time.perf_counter() - t0}
+                            "distinct_problems": len(unique), "seconds": time.perf_counter() - t0,
+                            "scope": scope_record(claims, rule_keys, interpretation, box)}
     res = EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results, meta)
     if keep_cells:
         res.meta["_outcomes"] = outcomes  # for the certificate writer (removed before JSON output)
     return res
+
+
+def scope_record(claims: Sequence[str] | None, rule_keys: Sequence[str] | None,
+                 interpretation: Interpretation | None,
+                 box: Mapping[str, tuple[Fraction, Fraction]] | None) -> dict[str, Any]:
+    """What a run covers (the certificate checker compares it with what it is asked to check)."""
+    from .margins import CLAIMS, RULE_KEYS
+
+    return {"claims": sorted(set(claims or CLAIMS)), "rule_keys": sorted(set(rule_keys or RULE_KEYS)),
+            "interpretation": None if interpretation is None else interpretation.to_dict(),
+            "box": None if not box else {n: [fstr(lo), fstr(hi)] for n, (lo, hi) in sorted(box.items())}}
 
 
 def _serial(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:

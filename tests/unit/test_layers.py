@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2] / "provesafe"
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("model", ("_version", "errors", "vocabulary", "ball", "parallel", "interpretations", "dims", "expr", "compile",
                "kinematics", "params", "verdict", "distances", "protocol", "protocols", "variant", "catalog",
-               "claims", "setting", "safeio", "limits")),
+               "claims", "setting", "safeio", "domain")),
     ("mpc", ("mpc",)),
     ("engines", ("prove", "certify", "sim")),
     ("search", ("hunt",)),
