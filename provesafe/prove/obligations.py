@@ -63,6 +63,32 @@ class Spec:
     build: Callable[[Protocol, Params, Interpretation], list[Part]] | None = None
     custom: Callable[..., object] | None = None
     notes: list[str] = field(default_factory=list)
+    assumptions: tuple[str, ...] = ()
+    """Ids in ``ASSUMPTIONS``: what a ``proved`` verdict of this obligation takes for granted (a proved
+    obligation that assumes something the report refutes is not unconditional safety)."""
+
+
+@dataclass(frozen=True)
+class Assumption:
+    """A hypothesis an obligation takes for granted, and the obligations (or report rows) that decide it."""
+
+    id: str
+    text: str
+    checked_by: tuple[str, ...]
+
+
+ASSUMPTIONS: dict[str, Assumption] = {a.id: a for a in (
+    Assumption("mpc5-feasible", "MPC (5) (rule D0_s(., ., a^i_min)) has a feasible solution at every step",
+               ("thm1.braking-feasible", "thm1.recursive-feasibility", "braking-feasible/single.iv.follower-iv",
+                "hunt.mpc-infeasible")),
+    Assumption("mpc5-d1-feasible", "MPC (5) with D1_s (an IV followed by an HV) has a feasible solution at every "
+               "step", ("thm2.d1-invariance", "braking-feasible/single.iv.follower-hv", "hunt.mpc-infeasible")),
+    Assumption("mpc5-ds-feasible", "MPC (5) with d_s(., a^h_min) (an IV following an HV, multi-lane) has a "
+               "feasible solution at every step", ("thm3.iv-follows-hv-ds", "braking-feasible/multi.iv.leader-hv",
+                                                   "hunt.multi-lane.mpc-infeasible")),
+    Assumption("hv-rule-kept", "every HV keeps gap > D0_s(v, vL, a^h_min) at every step (the rule is realisable)",
+               ("hv.rule-realisable", "hv.rule-realisable-hv-leader", "hunt.hv-rule", "hunt.multi-lane.hv-rule")),
+)}
 
 
 def _cls(rule_key: str) -> str:
@@ -414,11 +440,13 @@ SPECS: dict[str, Spec] = {s.id: s for s in (
     Spec("thm1.no-collision",
          "under Theorem 1's hypothesis (gap > 0 and gap >= D0_s) and MPC (5) feasible at every step, the gap stays "
          "> 0: invariant gap > 0 under every first move meeting MPC (5)'s k=0 constraint and every admissible leader",
-         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "positive")),
+         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "positive"),
+         assumptions=("mpc5-feasible",)),
     Spec("thm1.min-gap",
          "under Theorem 1's hypothesis and MPC (5) feasible at every step, the gap stays >= d_min (the 'safe' "
          "reading min-gap): the hypothesis implies gap >= d_min, and gap >= d_min is invariant",
-         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "min-gap")),
+         "Theorem 1", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-iv", "a_i", "min-gap"),
+         assumptions=("mpc5-feasible",)),
     Spec("thm2.d1-invariance",
          "an IV followed by an HV (rule D1_s, braking a^h_min), leader of any class (braking >= a^i_min): "
          "gap >= D1_s(v, vL) implies gap' >= D1_s(u, w) for maximal braking and for any first move meeting MPC "
@@ -430,10 +458,12 @@ SPECS: dict[str, Spec] = {s.id: s for s in (
          "Theorem 2 (ii), eq. (8)", ("d0.sign",), _thm2_d1_moving),
     Spec("thm2.d1-no-collision",
          "the IV of Theorem 2 (ii) never collides with its leader: invariant gap > 0 under MPC (5) with D1_s",
-         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "positive")),
+         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "positive"),
+         assumptions=("mpc5-d1-feasible",)),
     Spec("thm2.d1-min-gap",
          "the IV of Theorem 2 (ii) keeps gap >= d_min: the hypothesis gap >= D1_s implies it and it is invariant",
-         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "min-gap")),
+         "Theorem 2 (ii)", ("d0.sign", *PREDICTION), _gap_invariant("single.iv.follower-hv", "a_i", "min-gap"),
+         assumptions=("mpc5-d1-feasible",)),
     Spec("thm2.iv-follower-distance",
          "for all vF, v in [0, v_max]: D0_s(vF, v, a^h_min) >= D0_s(vF, v, a^i_min), i.e. Theorem 2 (i)'s "
          "follower-side condition implies the IV follower's own MPC (5) initial condition",
@@ -445,7 +475,7 @@ SPECS: dict[str, Spec] = {s.id: s for s in (
     Spec("hv.rule-no-collision",
          "an HV that keeps gap > D0_s(v, vL, a^h_min) at every step, behind a leader of any class, never "
          "collides: gap > 0 and the rule at t+h imply gap' > 0", "Rule for HVs in single lane traffic",
-         ("d0.sign",), _hv_no_collision),
+         ("d0.sign",), _hv_no_collision, assumptions=("hv-rule-kept",)),
     Spec("hv.rule-realisable",
          "an HV with gap >= D0_s(v, vL, a^h_min) that brakes with a^h_min keeps gap' >= D0_s(u, w, a^h_min) "
          "for every admissible speed w of a leader of any class (braking >= a^i_min)",
@@ -488,3 +518,9 @@ SPECS: dict[str, Spec] = {s.id: s for s in (
          "HV rule (the hypotheses of Theorem 4) for every pair of vehicle classes in a lane", "Section IV",
          ("multi.hv-distance", "ds.dmin"), None),
 )}
+
+
+# The statements of the paper that the obligations above do not cover (provesafe/prove/statements.py), appended.
+from .statements import STATEMENT_SPECS  # noqa: E402  (statements builds on the helpers above)
+
+SPECS.update({s.id: s for s in STATEMENT_SPECS})

@@ -44,8 +44,10 @@ def deps(spec: Spec, protocol: Protocol) -> tuple[str, ...]:
 def run(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> ObligationResult:
     fn = {"thm1.recursive-feasibility": _recursive, "lemma2.condition": _lemma2,
           "fig4.initial-condition": _fig4_start, "fig4.platoon-spacing": _fig4_platoon,
-          "fig5.initial-condition": _fig5}[spec.id]
-    verdict, reason, evidence, cx, dims = fn(protocol, params, interp)
+          "fig5.initial-condition": _fig5}.get(spec.id) or spec.custom  # custom: prove/statements.py
+    assert fn is not None, f"obligation {spec.id} has neither parts nor a dedicated decision"
+    out: Any = fn(protocol, params, interp)
+    verdict, reason, evidence, cx, dims = out
     if cx is not None:
         cx = {**cx, "params": params.to_dict()}
     return ObligationResult(spec.id, spec.claim, interp.to_dict(), verdict, reason, evidence, cx, dims, "prove")
@@ -152,10 +154,12 @@ def _lemma2(protocol: Protocol, params: Params, interp: Interpretation) -> tuple
     else:
         if not excl0:
             return (Verdict.UNKNOWN, "v = 0 is not excluded by the condition; T = 0 there", evidence, None, dims)
-        if problems:
-            return (Verdict.UNKNOWN, "-v/a_min > 0 whenever the condition holds (v = 0 is excluded exactly), but "
-                    "eq. (16) is dimensionally inconsistent under this reading: " + "; ".join(problems),
-                    evidence, None, dims)
+        if problems:  # the claim includes "eq. (16) is dimensionally consistent": a unit error refutes it
+            cx = {"state": {}, "margin_label": "dimensions of eq. (16)", "margin": None,
+                  "replay": {"dimension_problems": problems}, "replayed": True}
+            return (Verdict.REFUTED, "-v/a_min > 0 whenever the condition holds (v = 0 is excluded exactly), but "
+                    "eq. (16) is dimensionally inconsistent under this reading (exact dimensional analysis): "
+                    + "; ".join(problems), evidence, cx, dims)
         return (Verdict.PROVED, "the condition excludes v = 0 (exact: d_s(0)^2 <= 9 W^2/2), so -v/a_min > 0; "
                 "eq. (16) is dimensionally consistent. That -v/a_min bounds T_min from above relies on ref. [3] and "
                 "is not decided", evidence, None, dims)
