@@ -22,6 +22,7 @@ from ..params import Params
 from ..protocol import Protocol
 from ..verdict import write_atomic, write_json_atomic
 from . import stages
+from .findings import analyse
 from .render import Section, context, render_html, render_markdown
 from .settings import STAGES, Settings
 from .verdicts import Row, summary_sentences, verdicts_document
@@ -87,11 +88,13 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
         proto_info = {"id": protocol.id, "hash": protocol.hash(), "title": protocol.title,
                       "extends": protocol.extends}
         vers = versions()
+        analysis = analyse(rows, params, repaired_document(protocol, params))
         doc = verdicts_document(protocol=proto_info, params=params.to_dict(), rows=rows,
-                                settings=settings.to_dict(), versions=vers)
+                                settings=settings.to_dict(), versions=vers, findings=analysis.to_json())
         write_json_atomic(tmp / "verdicts.json", doc)
         ctx = context(root=tmp, protocol=proto_info, params=params.to_dict(), rows=rows, summary=summary,
-                      counts=counts, sections=sections, versions=vers, settings=settings.to_dict(), repairs=repairs)
+                      counts=counts, sections=sections, versions=vers, settings=settings.to_dict(), repairs=repairs,
+                      analysis=analysis)
         write_atomic(tmp / "report.md", render_markdown(ctx))
         write_atomic(tmp / "index.html", render_html(ctx))
         write_json_atomic(tmp / "timings.json", {k: round(v, 3) for k, v in seconds.items()})
@@ -103,6 +106,20 @@ def build_report(protocol: Protocol, params: Params, *, out_dir: str | Path | No
 
 
 REPAIRED = {"lmk": "lmk-repaired"}
+
+
+def repaired_document(protocol: Protocol, params: Params) -> dict[str, Any] | None:
+    """The committed report of the protocol's shipped repair (id, description, verdicts), if there is one."""
+    import json
+
+    repaired = REPAIRED.get(protocol.id)
+    path = Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
+    if not repaired or not path.exists():
+        return None
+    from ..catalog import get_protocol
+
+    doc = json.loads(path.read_text())
+    return {"id": repaired, "description": get_protocol(repaired).description, "verdicts": doc.get("verdicts", [])}
 
 
 def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:

@@ -46,7 +46,7 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 
 def context(*, root: Path, protocol: dict[str, Any], params: dict[str, Any], rows: list[Row],
             summary: list[str], counts: dict[str, int], sections: list[Section], versions: dict[str, str],
-            settings: dict[str, Any], repairs: list[str]) -> dict[str, Any]:
+            settings: dict[str, Any], repairs: list[str], analysis: Any = None) -> dict[str, Any]:
     secs = []
     for s in sections:
         figs = []
@@ -55,9 +55,32 @@ def context(*, root: Path, protocol: dict[str, Any], params: dict[str, Any], row
             data = base64.b64encode(file.read_bytes()).decode() if file.exists() else ""
             figs.append({"path": f.path, "caption": f.caption, "data": data})
         secs.append({"title": s.title, "text": s.text, "figures": figs})
-    return {"protocol": protocol, "params": params, "rows": sorted(rows, key=Row.key), "summary": summary,
+    ordered = sorted(rows, key=Row.key)
+    anchors: dict[int, str] = {}
+    seen: set[str] = set()
+    from .findings import anchor
+
+    for r in ordered:  # the first row of each obligation carries its anchor
+        a = anchor(r.id)
+        if a not in seen:
+            seen.add(a)
+            anchors[id(r)] = a
+    from .findings import TITLES, headline
+
+    return {"protocol": protocol, "params": params, "rows": ordered, "summary": summary,
             "counts": counts, "sections": secs, "versions": versions, "settings": settings,
-            "params_flat": _flatten(params), "repairs": repairs}
+            "params_flat": _flatten(params), "repairs": repairs,
+            "findings": analysis.findings if analysis else [], "titles": TITLES,
+            "headline": headline(analysis.findings) if analysis else "",
+            "root_causes": [(g, g.summary(analysis.params)) for g in analysis.root_causes] if analysis else [],
+            "coverage": analysis.coverage if analysis else [],
+            "row_anchor": lambda r: anchors.get(id(r), ""), "anchor": anchor, "known_anchors": seen,
+            "md": _md_cell}
+
+
+def _md_cell(text: str) -> str:
+    """Text for a Markdown table cell (pipes escaped, one line)."""
+    return " ".join(str(text).split()).replace("|", "\\|")
 
 
 def render_markdown(ctx: dict[str, Any]) -> str:

@@ -22,8 +22,11 @@ class Settings:
     known_dir: str | None = None
     """A counterexample folder (``<protocol>/<property>/*.json``) whose files of this protocol the hunt
     replays first, like Hypothesis's example database (None: none)."""
+    obligations: tuple[str, ...] = ()
+    """The prove obligations to decide (empty: all); small reports and audits for tests."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
                 "certify_depth": self.certify_depth, "short_scenarios": self.short_scenarios,
-                "stages": list(self.stages), "known_dir": self.known_dir}
+                "stages": list(self.stages), "known_dir": self.known_dir,
+                **({"obligations": list(self.obligations)} if self.obligations else {})}

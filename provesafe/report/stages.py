@@ -41,7 +41,7 @@ def prove_stage(protocol: Protocol, params: Params, interp: Interpretation | Non
                 root: Path) -> StageOutcome:
     from ..prove import run_prove, write_proofs
 
-    result = run_prove(protocol, params, interp)
+    result = run_prove(protocol, params, interp, obligations=list(settings.obligations) or None)
     paths = write_proofs(result, root / "proofs")
     by_id = {}
     for p in paths:
@@ -74,6 +74,9 @@ def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | N
                       "certify: braking-feasible verdict and margin lower bound over (v, vL) at the boundary gap")
                for path in heatmaps(cert, root / "figures")]
     rows = rows_from(result, {i: cert_rel for i in range(len(result.results))})
+    for row in rows:
+        physical_search(protocol, params, row)
+    rows.append(solver_agreement_row(result, cert_rel))
     c = result.counts()
     text = (f"{len(result.results)} claim/rule/leader triples under the reading '{reading.name}' over the whole box "
             "of speeds [0, v_max]^2 (and admissible actions), cells bounded with outward-rounded interval arithmetic "
@@ -81,6 +84,109 @@ def certify_stage(protocol: Protocol, params: Params, interp: Interpretation | N
             + ", ".join(f"{n} {k}" for k, n in c.items() if n) + f". Certificate (re-check with `provesafe certify "
             f"--check`): {cert_rel}. Other readings: `provesafe certify` without --interpretation.")
     return StageOutcome(rows, [Section("certify: sound certificates over boxes", text, figures)], note=text[:80])
+
+
+def _is_physical(state: dict[str, Any], params: Params) -> bool:
+    from fractions import Fraction
+
+    vmax = max(params.iv.v_max, params.hv.v_max)
+    vals = {k: Fraction(str(x)) for k, x in state.items()}
+    if any(not 0 <= vals[k] <= vmax for k in ("v", "vL", "u", "w") if k in vals):
+        return False
+    return not ("gap" in vals and vals["gap"] <= 0)
+
+
+def physical_search(protocol: Protocol, params: Params, row: Row) -> None:
+    """A refuted certify row whose counterexample is not physical (gap <= 0): keep a physical one among those
+    the engine replayed, else re-decide the claim exactly with gap > 0 (``prove.decide``) and replay the point
+    exactly on the claim. Records ``physical_cx`` or ``physical = False`` in ``row.extra`` and says so in the
+    reason."""
+    res = row.extra.get("result")
+    cx = getattr(res, "counterexample", None)
+    if row.verdict != "refuted" or not isinstance(cx, dict) or _is_physical(cx.get("state") or {}, params):
+        return
+    ev = getattr(res, "evidence", None) or {}
+    for other in ev.get("counterexamples") or []:
+        if _is_physical(other.get("state") or {}, params):
+            row.extra["physical_cx"] = other
+            row.reason += "; a physical counterexample (gap > 0) among the replayed ones: " + ", ".join(
+                f"{k}={x}" for k, x in other["state"].items())
+            return
+    from ..certify.margins import build_problem
+    from ..claims import Bound, Claim
+    from ..compile import exact_function
+    from ..prove.decide import GAP, decide, gap_for
+
+    try:
+        problem = build_problem(protocol, params, row.id.split("/", 1)[0], ev.get("rule_key", ""),
+                                Interpretation(row.interpretation), ev.get("leader"))
+    except Exception as exc:  # the problem cannot be rebuilt: say so, keep the verdict
+        row.reason += f"; the counterexample has gap <= 0 and no physical one was searched ({type(exc).__name__})"
+        return
+    base = problem.replay
+    claim = Claim(base.id, base.statement, base.variables, (*base.constraints, Bound(GAP, "gap > 0 (physical)", True)),
+                  base.margins, base.gap_hypothesis, base.source, base.depends_on, list(base.notes))
+    dec = decide(claim)
+    if dec.status == "proved":
+        row.extra["physical"] = False
+        row.reason += ("; ONLY NON-PHYSICAL states violate it: with gap > 0 added, the claim is proved exactly "
+                       f"({dec.reason})")
+        return
+    if dec.status != "violated" or dec.point is None:
+        row.reason += f"; the counterexample has gap <= 0; a physical one was not decided ({dec.reason})"
+        return
+    point = dict(dec.point)
+    found = gap_for(claim, point)
+    if found is None:
+        row.reason += "; the counterexample has gap <= 0; the physical search found no violating gap"
+        return
+    point["gap"] = found[0]
+    names = [str(v) for v in claim.variables]
+    args = [point[n] for n in names]
+    ok = all((lambda x, b=b: x > 0 if b.strict else x >= 0)(exact_function(b.expr, names)(*args))
+             for b in claim.constraints)
+    bad = {lab: exact_function(m, names)(*args) for lab, m in claim.margins.items()}
+    label, value = min(bad.items(), key=lambda kv: kv[1])
+    if not ok or value >= 0:
+        row.reason += "; the counterexample has gap <= 0; the physical point did not replay (not used)"
+        return
+    from ..params import fstr
+
+    row.extra["physical_cx"] = {"state": {k: fstr(x) for k, x in point.items()}, "margin": label,
+                                "value": fstr(value)}
+    row.reason += ("; a physical counterexample (gap > 0), decided exactly and replayed on the claim: "
+                   + ", ".join(f"{k}={fstr(x)}" for k, x in point.items()) + f", {label} margin {fstr(value)} m")
+
+
+def solver_agreement_row(result: Any, evidence: str) -> Row:
+    """MPC (5) solved by cvxpy/Clarabel at the certify cells' representatives against the exact feasibility test
+    (the maximal-braking plan, exact rationals): refuted when the solver calls a state infeasible although the
+    exact plan is feasible there (the plan is the exact witness); else unknown (a sample is not a proof)."""
+    states = agree = unknown = 0
+    dis: list[dict[str, Any]] = []
+    for r in result.results:
+        cc = (r.evidence or {}).get("crosscheck") or {}
+        if "states" not in cc or not str(r.id).startswith("braking-feasible"):
+            continue
+        states += int(cc.get("states", 0))
+        agree += int(cc.get("agree", 0))
+        unknown += int(cc.get("solver_unknown", 0))
+        dis += [{**d, "problem": r.id.split("[", 1)[0]} for d in (r.evidence or {}).get("solver_disagreements", [])]
+    claim = ("MPC (5) solved by cvxpy/Clarabel agrees with the exact feasibility test (the maximal-braking plan in "
+             "exact rationals) at every cross-check state")
+    wrong = [d for d in dis if d.get("exact_braking_plan") == "feasible"]
+    if wrong:
+        d = wrong[0]
+        at = ", ".join(f"{k}={x}" for k, x in d["state"].items())
+        reason = (f"{len(wrong)} of {states} states: the solver says '{d.get('solver')}' but the maximal-braking plan "
+                  f"is feasible exactly, e.g. {d['problem']} at {at}")
+        row = Row("certify", "certify.solver-agreement", claim, {}, "refuted", reason, evidence)
+        row.extra["physical_cx"] = {"state": d["state"], "margin_label": "solver infeasible, exact plan feasible",
+                                    "margin": None}
+        return row
+    reason = (f"agrees at {agree} of {states} states ({unknown} solver answers inaccurate/unknown, "
+              f"{len(dis)} other disagreement(s)); a sample, not a proof")
+    return Row("certify", "certify.solver-agreement", claim, {}, "unknown", reason, evidence)
 
 
 # -- hunt --------------------------------------------------------------------------------------
@@ -140,13 +246,27 @@ def seed_known(known_dir: str | None, protocol: Protocol, out: Path, *, multi_la
     return n
 
 
+MULTI_LANE_ONLY = ("lane.a", "multi.hv-distance", "multi.iv-hv-behind", "cstar", "lemma2.sign")
+"""Ambiguities only the multi-lane world reads (lemma2.sign: condition (iv)'s T)."""
+
+
+def world_readings(interp: Interpretation, *, multi_lane: bool) -> dict[str, str]:
+    """The reading of every ambiguity the simulator of a world reads (the hunt's rows name them all)."""
+    from ..interpretations import AMBIGUITIES
+
+    used = [a.id for a in AMBIGUITIES.values()
+            if ({"simulate", "hunt"} & set(a.affects) or a.id in MULTI_LANE_ONLY)
+            and (multi_lane or a.id not in MULTI_LANE_ONLY)]
+    return {a: interp.get(a) for a in sorted(used)}
+
+
 def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.",
               known: tuple[str | None, int] = (None, 0)) -> StageOutcome:
     """Rows of a HuntResult: ``refuted`` for an exactly replayed violation, else ``unknown`` with how much
     was searched (the hunter never says safe). world: a label for the section ("single lane", ...);
     prefix: of the row ids."""
     info = res.to_dict()
-    reading = Interpretation.parse(info.get("interpretation", "default")).to_dict() or {"all ambiguities": "default"}
+    reading = world_readings(Interpretation.parse(info.get("interpretation", "default")), multi_lane="multi" in world)
     rows: list[Row] = []
     figures: list[Figure] = []
     for prop, p in sorted(info.get("properties", {}).items()):
@@ -168,7 +288,7 @@ def hunt_rows(res: Any, root: Path, world: str = "", prefix: str = "hunt.",
                    if (cx_doc.get("violation") or {}).get("margin_bounds") is not None
                    else "violation replayed exactly")
             rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "refuted",
-                            f"{how}: {p.get('message', '')} (found after {searched})", rel))
+                            f"{how}: {p.get('message', '')} (found after {searched})", rel, {"cx_doc": cx_doc}))
         elif p.get("status") == "float-only":
             rows.append(Row("hunt", f"{prefix}{prop}", claim, reading, "unknown",
                             f"a float run violated it but the exact replay did not confirm it; {searched}"))

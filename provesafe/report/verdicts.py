@@ -46,6 +46,8 @@ class Row:
     reason: str
     evidence: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    assumptions: list[str] = field(default_factory=list)
+    """What a ``proved`` verdict takes for granted (ids of ``prove.obligations.ASSUMPTIONS``)."""
 
     @property
     def reading(self) -> str:
@@ -56,8 +58,14 @@ class Row:
         return (self.engine, self.id, self.reading)
 
     def to_dict(self) -> dict[str, Any]:
+        from .findings import kind_of, property_of
+
+        prop = property_of(self.id)
+        wit = self.extra.get("witness")
         return {"engine": self.engine, "id": self.id, "claim": self.claim, "interpretation": self.interpretation,
-                "verdict": self.verdict, "reason": self.reason, "evidence": self.evidence}
+                "verdict": self.verdict, "reason": self.reason, "evidence": self.evidence,
+                "property": prop[0] if prop else None, "kind": kind_of(self.id), "assumptions": self.assumptions,
+                "counterexample": wit.to_dict() if wit is not None else None}
 
 
 def rows_from(result: EngineResult, evidence: dict[int, str] | None = None) -> list[Row]:
@@ -66,10 +74,15 @@ def rows_from(result: EngineResult, evidence: dict[int, str] | None = None) -> l
     An id that carries its reading in brackets (``claim/rule[a=x,...]``) is shown without it: the
     reading has its own column.
     """
+    from ..prove.obligations import SPECS
+
     out = []
     for i, r in enumerate(result.results):
-        out.append(Row(result.engine, r.id.split("[", 1)[0], r.claim, dict(r.interpretation), r.verdict.value,
-                       _short(r.reason), (evidence or {}).get(i, ""), {"result": r}))
+        oid = r.id.split("[", 1)[0]
+        spec = SPECS.get(oid) if result.engine == "prove" else None
+        out.append(Row(result.engine, oid, r.claim, dict(r.interpretation), r.verdict.value,
+                       _short(r.reason), (evidence or {}).get(i, ""), {"result": r},
+                       list(spec.assumptions) if spec else []))
     return out
 
 
@@ -91,6 +104,7 @@ def summary_sentences(rows: list[Row]) -> list[str]:
     for r in rows:
         by_group.setdefault(group_of(r.id), []).append(r)
     order = [t for _, t in GROUPS] + ["Other claims"]
+    refuted_ids = {r.id for r in rows if r.verdict == "refuted"}
     lines = []
     for title in order:
         grp = by_group.get(title)
@@ -105,18 +119,36 @@ def summary_sentences(rows: list[Row]) -> list[str]:
             line = f"{title}: REFUTED ({n_pairs} claim/reading pair(s)): {shown}"
             ids = sorted({r.id for r in grp})
             holds = [i for i in ids if all(r.verdict in ("proved", "certified") for r in grp if r.id == i)]
-            line += (f"; holds on every reading: {', '.join(holds)}." if holds else ".")
+            line += (f"; holds on every reading: {', '.join(holds)}" + _caveat(grp, holds, refuted_ids) + "."
+                     if holds else ".")
         elif unknown and not held:
             line = f"{title}: undecided ({', '.join(unknown[:4])})."
         else:
             line = f"{title}: holds on every reading checked ({len(held)} proved/certified)"
+            line += _caveat(grp, sorted({r.id for r in held}), refuted_ids)
             line += f", {len(unknown)} undecided." if unknown else "."
         lines.append(line)
     return lines
 
 
+def _caveat(grp: list[Row], ids: list[str], refuted_ids: set[str]) -> str:
+    """' (only if <assumption>, which this report refutes)' for held obligations resting on a refuted assumption."""
+    from ..prove.obligations import ASSUMPTIONS
+
+    notes = []
+    for aid in sorted({a for r in grp if r.id in ids for a in r.assumptions}):
+        a = ASSUMPTIONS.get(aid)
+        if a is None:
+            continue
+        ref = sorted(i for i in refuted_ids if any(i == c or i.startswith(c + "/") for c in a.checked_by))
+        if ref:
+            notes.append(f"only if {a.text}, which this report refutes ({', '.join(ref[:3])})")
+    return f" ({'; '.join(notes)})" if notes else ""
+
+
 def verdicts_document(*, protocol: dict[str, Any], params: dict[str, Any], rows: list[Row],
-                      settings: dict[str, Any], versions: dict[str, str]) -> dict[str, Any]:
+                      settings: dict[str, Any], versions: dict[str, str],
+                      findings: dict[str, Any] | None = None) -> dict[str, Any]:
     """The whole ``verdicts.json`` content (deterministic for the same inputs)."""
     ordered = sorted(rows, key=Row.key)
     counts: dict[str, int] = {}
@@ -130,6 +162,7 @@ def verdicts_document(*, protocol: dict[str, Any], params: dict[str, Any], rows:
         "settings": settings,
         "counts": dict(sorted(counts.items())),
         "summary": summary_sentences(ordered),
+        **(findings or {}),
         "verdicts": [r.to_dict() for r in ordered],
     }
 
