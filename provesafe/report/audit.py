@@ -1,4 +1,16 @@
-"""``provesafe audit``: a variant beside its baseline, with the same parameters, seeds and budgets."""
+"""``provesafe audit``: a variant beside its baseline, with the same parameters, seeds and budgets.
+
+Every verdict that changed is classified by its consequence (``findings.property_of``):
+
+* **safety regression**: a row about a physical property (collision, min-gap, MPC feasibility, rule
+  realisability, lane-change safety) is refuted by a physical counterexample in the variant where the
+  baseline was not refuted (the only kind that makes ``provesafe audit`` exit 1);
+* **safety improvement**: such a row was refuted in the baseline and is not in the variant;
+* **proof step**: a lemma or statement of the paper's argument changed (e.g. d_s >= D0_s no longer holds for
+  a more conservative D0_s): the variant may need another proof, no physical property got worse;
+* **coverage**: a row appears or disappears (other readings matter), or a physical property moves between
+  decided and undecided.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +29,9 @@ from .verdicts import Row
 SCHEMA = "provesafe.audit/1"
 
 
+KINDS = ("safety regression", "safety improvement", "proof step", "coverage")
+
+
 @dataclass
 class Change:
     engine: str
@@ -24,6 +39,8 @@ class Change:
     reading: str
     baseline: str
     variant: str
+    kind: str = "proof step"
+    note: str = ""
 
     def to_dict(self) -> dict[str, str]:
         return {
@@ -32,6 +49,8 @@ class Change:
             "reading": self.reading,
             "baseline": self.baseline,
             "variant": self.variant,
+            "kind": self.kind,
+            "note": self.note,
         }
 
 
@@ -46,9 +65,28 @@ class AuditResult:
     throughput: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def regressions(self) -> list[Change]:
+        """The safety regressions (module docstring)."""
+        return [c for c in self.changes if c.kind == "safety regression"]
+
+    @property
     def worse(self) -> bool:
-        """The variant is refuted or falsified somewhere the baseline was not."""
-        return bool(self.new_refutations)
+        """A physical property that held (was not refuted) in the baseline fails in the variant."""
+        return bool(self.regressions)
+
+    @property
+    def exit_code(self) -> int:
+        """1 (EXIT_REFUTED) for a safety regression, else 0: proof-step and coverage changes do not fail an audit."""
+        from ..errors import EXIT_OK, EXIT_REFUTED
+
+        return EXIT_REFUTED if self.worse else EXIT_OK
+
+    def by_kind(self) -> dict[str, int]:
+        return {k: sum(1 for c in self.changes if c.kind == k) for k in KINDS}
+
+    def summary_line(self) -> str:
+        counts = ", ".join(f"{n} {k}{'s' if n != 1 else ''}" for k, n in self.by_kind().items())
+        return f"{len(self.changes)} verdict(s) changed: {counts}"
 
 
 def _index(rows: list[Row]) -> dict[tuple[str, str, str], Row]:
@@ -67,16 +105,42 @@ def _certified_fraction(row: Row) -> float | None:
     return None
 
 
+def classify(b: Row | None, v: Row | None, baseline_refuted: set[tuple[str, str]]) -> tuple[str, str]:
+    """(kind, note) of one changed row (module docstring); *baseline_refuted*: (engine, id) refuted anywhere."""
+    from .findings import property_of
+
+    row = v or b
+    assert row is not None
+    prop = property_of(row.id)
+    if prop is None:
+        return "proof step", ""
+    bv, vv = (b.verdict if b else "absent"), (v.verdict if v else "absent")
+    if vv == "refuted" and bv != "refuted":
+        wit = v.extra.get("witness") if v is not None else None  # set by the report's analysis
+        if getattr(wit, "physical", None) is False:
+            return "coverage", f"{prop[0]}: refuted only at a non-physical state"
+        if bv == "absent" and (row.engine, row.id) in baseline_refuted:
+            return "coverage", f"{prop[0]}: a new reading, refuted in the baseline on other readings"
+        return "safety regression", f"{prop[0]} held in the baseline, fails in the variant"
+    if bv == "refuted" and vv != "refuted":
+        if vv == "absent":
+            return "coverage", f"{prop[0]}: this reading no longer applies"
+        return "safety improvement", f"{prop[0]} refuted in the baseline, {vv} in the variant"
+    return "coverage", f"{prop[0]}: {bv} -> {vv}"
+
+
 def compare(
     base: ReportResult, var: ReportResult
 ) -> tuple[list[Change], list[Change], dict[str, dict[str, float | None]]]:
     bi, vi = _index(base.rows), _index(var.rows)
     changes, new_ref = [], []
+    baseline_refuted = {(r.engine, r.id) for r in base.rows if r.verdict == "refuted"}
     for key in sorted(set(bi) | set(vi)):
         b, v = bi.get(key), vi.get(key)
         bv, vv = (b.verdict if b else "absent"), (v.verdict if v else "absent")
         if bv != vv:
-            ch = Change(key[0], key[1], key[2], bv, vv)
+            kind, note = classify(b, v, baseline_refuted)
+            ch = Change(key[0], key[1], key[2], bv, vv, kind, note)
             changes.append(ch)
             if vv == "refuted":
                 new_ref.append(ch)
@@ -124,6 +188,8 @@ def audit(
             "settings": settings.to_dict(),
             "changes": [c.to_dict() for c in changes],
             "new_refutations": [c.to_dict() for c in new_ref],
+            "safety_regressions": [c.to_dict() for c in result.regressions],
+            "changes_by_kind": result.by_kind(),
             "certified_volume": volume,
             "throughput": throughput,
             "worse": result.worse,
@@ -135,23 +201,31 @@ def audit(
 
 def render(result: AuditResult, variant: Protocol, baseline: Protocol) -> str:
     lines = [f"# provesafe audit: {variant.id} against {baseline.id}", ""]
-    if result.worse:
-        lines.append(
-            f"**The variant is refuted where the baseline is not** ({len(result.new_refutations)} "
-            "obligation/reading pairs)."
-        )
+    regs = result.regressions
+    if regs:
+        props = sorted({c.note.split(" held", 1)[0] for c in regs})
+        lines.append(f"**SAFETY REGRESSION**: {len(regs)} row(s) about {', '.join(props)} are refuted in the variant "
+                     "where the baseline was not (exit code 1).")
     else:
-        lines.append("The variant is refuted nowhere the baseline is not.")
-    lines += [
-        "",
-        "Full reports: [baseline](baseline/index.html), [variant](variant/index.html).",
-        "",
-        "## Verdicts that changed",
-        "",
-    ]
+        lines.append("No safety regression: no physical property that held in the baseline fails in the variant "
+                     "(exit code 0).")
+    lines += ["", f"{result.summary_line()}.", "",
+              "Kinds: *safety regression* (a physical property that held now fails: exit 1), *safety improvement*, "
+              "*proof step* (a lemma or statement of the paper's argument changed; the variant may need another "
+              "proof, no physical property got worse), *coverage* (a reading appears or disappears, or a row moves "
+              "between decided and undecided).",
+              "",
+              "Full reports: [baseline](baseline/index.html), [variant](variant/index.html).",
+              "",
+              "## Verdicts that changed",
+              ""]
     if result.changes:
-        lines += ["| engine | obligation | reading | baseline | variant |", "|---|---|---|---|---|"]
-        lines += [f"| {c.engine} | `{c.id}` | {c.reading} | {c.baseline} | **{c.variant}** |" for c in result.changes]
+        lines += ["| kind | engine | obligation | reading | baseline | variant | note |",
+                  "|---|---|---|---|---|---|---|"]
+        order = {k: i for i, k in enumerate(KINDS)}
+        for c in sorted(result.changes, key=lambda c: (order[c.kind], c.engine, c.id, c.reading)):
+            lines.append(f"| {c.kind} | {c.engine} | `{c.id}` | {c.reading} | {c.baseline} | **{c.variant}** | "
+                         f"{c.note} |")
     else:
         lines.append("None.")
     lines += ["", "## Certified volume per claim", "", "| claim | baseline | variant |", "|---|---|---|"]

@@ -103,6 +103,9 @@ def update_readme(path: Path, result: Any) -> None:
         f"From the committed report [`{rel}/`]({rel}/report.md) (open `{rel}/index.html` for the full page):",
         "",
     ]
+    from .findings import readme_lines
+
+    lines += [*readme_lines(result.document), "", "The paper's statements:", ""]
     lines += [f"- {line}" for line in result.summary]
     lines += ["", "| verdict | rows |", "|---|---|"] + [f"| {k} | {n} |" for k, n in result.counts.items()]
     lines.append(END)
@@ -133,17 +136,18 @@ def run_audit(args: argparse.Namespace) -> int:
         res = audit(
             common.protocol, baseline, params, out_dir=out, interpretation=common.interpretation, settings=settings
         )
-        if res.worse:
-            code = EXIT_REFUTED
+        code = max(code, res.exit_code)  # 1 only for a safety regression (report/audit.py)
         lines.append(
-            f"audit written to {out}/audit.md: {len(res.changes)} verdict(s) changed, "
-            f"{len(res.new_refutations)} new refutation(s); throughput {res.throughput}"
+            f"audit written to {out}/audit.md: {res.summary_line()}"
+            + (f"; SAFETY REGRESSION: {', '.join(sorted({c.id for c in res.regressions}))}" if res.worse else "")
+            + f"; throughput {res.throughput}"
         )
         payload.append(
             {
                 "out": str(out),
                 "changes": [c.to_dict() for c in res.changes],
                 "new_refutations": [c.to_dict() for c in res.new_refutations],
+                "safety_regressions": [c.to_dict() for c in res.regressions],
                 "throughput": res.throughput,
             }
         )

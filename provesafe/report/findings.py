@@ -495,10 +495,11 @@ class RootCause:
 def _scaled(m: Fraction, params: Params) -> str:
     """A margin as a simple multiple of |a| h^2 (a = a^i_min or a^h_min) when there is one, else exact."""
     best = None
-    for name, a in (("a^i_min", params.a_i), ("a^h_min", params.a_h)):
+    for name, a in (("a^i_min", params.a_i), ("a^h_min", params.a_h)):  # a^i_min first: the common unit
         c = m / (-a * params.h ** 2)
-        if c.denominator <= 8 and abs(c.numerator) <= 64 and (best is None or c.denominator < best[0].denominator):
+        if c.denominator <= 8 and abs(c.numerator) <= 64:
             best = (c, name)
+            break
     if best is None:
         return f"{fstr(m)} m"
     return f"{fstr(best[0])} |{best[1]}| h^2"
@@ -583,7 +584,8 @@ def headline(found: list[Finding]) -> str:
     if f.verdict == "fails":
         return f"Can two vehicles collide? **Yes** ({f.readings.split(';')[0]}): {f.counterexample}"
     if f.verdict == "holds-if":
-        return f"Can two vehicles collide? Not while the assumptions hold, and {f.assumptions or 'some rows are open'}."
+        return ("Can two vehicles collide? Proved impossible only under assumptions: "
+                f"{f.assumptions or 'some rows are undecided'}.")
     if f.verdict == "holds":
         return "Can two vehicles collide? No: every collision row is proved or certified on every reading checked."
     return f"Can two vehicles collide? {f.verdict_text}."
