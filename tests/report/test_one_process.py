@@ -41,11 +41,11 @@ def _rows(outcome: object) -> list[dict[str, object]]:
 def test_hunt_stage_in_one_process_equals_a_fresh_process(tmp_path: Path) -> None:
     """The hunt stage after a hunt of another protocol and a short simulation, in this process, gives the rows
     the same stage gives in a fresh interpreter."""
-    from provesafe.sim import scenarios
+    from provesafe.sim import run, scenarios
 
     params = load_params("paper")
     run_stage("hunt", get_protocol(str(FIXTURE)), params, None, SETTINGS, tmp_path / "other")
-    scenarios.run_named("two-vehicle", get_protocol("lmk"), params, None, short=True, out_dir=tmp_path / "figs")
+    run(scenarios.two_vehicle(steps=50), get_protocol("lmk"), params, None)  # a short simulation
     here = _rows(run_stage("hunt", get_protocol("lmk"), params, None, SETTINGS, tmp_path / "here"))
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     child = subprocess.run([sys.executable, "-c", CHILD, str(tmp_path / "fresh")], capture_output=True, text=True,
