@@ -25,6 +25,9 @@ class Ambiguity:
     options: Mapping[str, str]
     default: str
     affects: tuple[str, ...] = ()
+    out_of_model: tuple[str, ...] = ()
+    """Options that describe behaviour outside the paper's model (reported, never counted as a refutation of
+    the paper without their name)."""
 
 
 AMBIGUITIES: dict[str, Ambiguity] = {a.id: a for a in (
@@ -114,6 +117,24 @@ AMBIGUITIES: dict[str, Ambiguity] = {a.id: a for a in (
         "v/a_min is negative (a_min < 0). Which time is meant?",
         {"literal": "v/a_min as printed", "magnitude": "-v/a_min, the time to stop"},
         "literal", ("prove",)),
+    Ambiguity(
+        "model.leader", "Theorem 2 (ii) ('c^i can brake with a^h_min'); Section II ('HVs ... can brake less "
+        "strongly than intelligent vehicles'); the following protocol of Section III.A",
+        "How hard may a vehicle's leader brake? The paper's model bounds each vehicle by its class and row: an HV "
+        "by a^h_min, an IV by its rule row's a (a^h_min when followed by an HV under Theorem 2 (ii)).",
+        {"model": "as the paper's model allows: an HV's leader is an HV (a^h_min) or an IV followed by it, braking "
+                  "with its row's a (single lane: a^h_min; multi-lane: per multi.iv-hv-behind); an HV leads with "
+                  "at most a^h_min",
+         "hardest": "outside the paper's model: any leader may brake with a^i_min (an IV that ignores Theorem 2 "
+                    "(ii), an HV braking like an IV)"},
+        "model", ("prove", "certify"), out_of_model=("hardest",)),
+    Ambiguity(
+        "model.hv-mpc", "Rule for HVs in single lane traffic: 'HVs follow their lead vehicles with separation "
+        "distance larger than D0_s(.,.,a^h_min)'; MPC (5) governs IVs",
+        "Do MPC (5)'s claims (braking feasibility, recursive feasibility, the leader prediction) apply to an HV?",
+        {"rule": "no: HVs drive by the HV rule (the hv.rule-* claims); MPC (5) claims of HV rows are out of scope",
+         "mpc": "outside the paper's model: an HV plans with MPC (5) like an IV, with its rule row"},
+        "rule", ("certify",), out_of_model=("mpc",)),
 )}
 
 
@@ -155,6 +176,10 @@ class Interpretation:
 
     def to_dict(self) -> dict[str, str]:
         return dict(sorted(self.choices.items()))
+
+    def out_of_model(self) -> list[str]:
+        """The chosen readings that describe behaviour outside the paper's model (``AMBIGUITY=READING``)."""
+        return [f"{k}={v}" for k, v in sorted(self.choices.items()) if v in AMBIGUITIES[k].out_of_model]
 
     @classmethod
     def parse(cls, text: str) -> Interpretation:

@@ -203,8 +203,23 @@ def claim_dependencies(protocol: Protocol, params: Params, claim_id: str, rule_k
     return c.depends_on
 
 
-def leaders_for(claim_id: str) -> Sequence[str | None]:
-    return (None,) if claim_id == "braking-feasible" else LEADERS
+def leaders_for(claim_id: str, protocol: Protocol | None = None, rule_key: str | None = None,
+                interp: Interpretation | None = None) -> Sequence[str | None]:
+    """The leader classes (their hardest braking) a claim is certified for: none for braking-feasible; else, with a
+    row and reading given, those of ``claims.model.leader_brakes`` (the paper's model under ``model.leader=model``,
+    the out-of-model ones under ``hardest``), or every class."""
+    if claim_id == "braking-feasible":
+        return (None,)
+    if protocol is None or rule_key is None:
+        return LEADERS
+    return C.model.leader_brakes(protocol, rule_key, interp or Interpretation())
+
+
+def model_dependencies(claim_id: str, rule_key: str) -> tuple[str, ...]:
+    """The model-boundary readings a problem depends on: ``model.hv-mpc`` for a row kept by an HV (the HV rule, not
+    an MPC, in the paper), ``model.leader`` for a claim about the leader's braking."""
+    deps = ("model.hv-mpc",) if rule_key in C.model.HV_ROWS else ()
+    return deps + (() if claim_id == "braking-feasible" else ("model.leader",))
 
 
 def enumerate_problems(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
@@ -222,9 +237,11 @@ def enumerate_problems(protocol: Protocol, params: Params, interpretation: Inter
         for key in rule_keys or RULE_KEYS:
             if key not in protocol.rules:
                 continue
-            deps = claim_dependencies(protocol, params, claim_id, key)
+            deps = (*claim_dependencies(protocol, params, claim_id, key), *model_dependencies(claim_id, key))
             chosen = readings(deps) if interpretation is None else [interpretation.restricted(deps)]
             for reading in chosen:
-                for leader in leaders_for(claim_id):
+                if not C.model.mpc_in_model(key, reading):
+                    continue  # an HV drives by the HV rule: MPC (5) claims are out of the paper's model
+                for leader in leaders_for(claim_id, protocol, key, reading):
                     out.append(build_problem(protocol, params, claim_id, key, reading, leader, box))
     return out

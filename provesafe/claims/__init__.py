@@ -9,13 +9,16 @@ exactly, ``certify`` over boxes, the simulator and the hunter on states -- and n
 * ``kinematic``: the speed range of eqs. (3)-(4), maximal braking, the move of an IV whose MPC is infeasible;
 * ``rules``: which vehicle keeps a rule row, and its braking;
 * ``hv_rule``: the margin an HV keeps (the rule for HVs);
-* ``lane_change``: conditions (i)-(iv), the HV rule's (i)-(ii), MPC (15)'s rows for c^j and c^l, Lemma 2;
+* ``lane_change``: conditions (i)-(iv), the HV rule's (i)-(ii) (which vehicle each is checked against, which
+  gate a class's wait -> processing), MPC (15)'s rows for c^j and c^l, Lemma 2;
+* ``lane_pairs``: Lemma 1 and Theorem 4 -- every pair a lane change affects, during and after it;
+* ``model``: the boundaries of the paper's model (how hard a leader may brake, who plans with an MPC);
 * ``safety``: what "safe" means (collision and min-gap thresholds per the ``safe`` reading).
 """
 
 from __future__ import annotations
 
-from . import hv_rule, kinematic, lane_change, rules, safety
+from . import hv_rule, kinematic, lane_change, lane_pairs, model, rules, safety
 from .hv_rule import assumed_leader_speed, hv_rule_margin
 from .kinematic import FALLBACK_ACTIONS, SpeedRange, braking_speeds, fallback_speed, speed_range
 from .rules import class_braking, rule_braking, rule_class
@@ -53,7 +56,9 @@ __all__ = [
     "initial_distance",
     "kinematic",
     "lane_change",
+    "lane_pairs",
     "leader_prediction",
+    "model",
     "prediction_soundness",
     "rule_braking",
     "rule_class",

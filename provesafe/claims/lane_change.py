@@ -4,11 +4,19 @@
 Everything is composed here from the protocol's data (its distances, conditions and the reading ``lane.a``,
 "assume all vehicles have the same parameter a_min"); the simulator, the lane-change audit and the prove
 obligations evaluate these expressions and never compose them.
+
+Which vehicle each condition is checked against is data too (``GAP_ROLES``, keyed by ``Condition.gap``):
+``ahead_j`` the c^j of MPC (15) (chosen from C+_I1 by ``cj_choice_key``), ``ahead_l`` the c^l (smallest x in
+C+_I2 u C+_H), ``behind_iv`` every vehicle of C-_I, ``behind_hv`` every vehicle of C-_H, ``target_ahead`` the
+HV rule's c^j1 and ``target_behind`` its c^i. ``gating_conditions`` lists the conditions a class must meet to
+move from wait to processing (``Condition.who``); ``condition_check`` is one condition's margin with its
+strictness, and ``satisfied`` the one place that says whether a margin meets it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import sympy as sp
 
@@ -36,6 +44,77 @@ def condition_margin(protocol: Protocol, cid: str, interp: Interpretation) -> sp
     """gap - rhs of condition *cid* [m] (``gap`` the separation the condition names; >= 0, or > 0 when the
     condition is strict, means it holds). Slots as in ``Protocol.condition_rhs``: v own, vL ahead, vF behind."""
     return gap - protocol.condition_rhs(cid, interp)
+
+
+@dataclass(frozen=True)
+class GapRole:
+    """Which vehicle a lane-change condition is checked against (the condition's ``gap`` name).
+
+    select: ``cj`` (MPC (15)'s choice over the sets), ``min-x`` (the smallest x over the sets), ``each`` (every
+    vehicle of the sets), ``nearest-ahead`` / ``nearest-behind`` (the HV rule's c^j1 / c^i in the target lane);
+    sets: the safety-related sets drawn from (``SafetySets`` field names; empty for the HV rule's target lane);
+    behind: the other vehicle is behind (gap = x(own) - x(other), its speed fills ``vF``) or ahead (gap =
+    x(other) - x(own), its speed fills ``vL``)."""
+
+    name: str
+    select: str
+    sets: tuple[str, ...]
+    behind: bool
+    meaning: str
+
+    @property
+    def other_slot(self) -> str:
+        """The vocabulary slot the other vehicle's speed fills: ``vF`` behind, ``vL`` ahead."""
+        return "vF" if self.behind else "vL"
+
+
+GAP_ROLES: dict[str, GapRole] = {r.name: r for r in (
+    GapRole("ahead_j", "cj", ("plus_i1",), False, "c^j: the vehicle of C+_I1 chosen by MPC (15)"),
+    GapRole("ahead_l", "min-x", ("plus_i2", "plus_h"), False, "c^l: the vehicle of C*_I2 u C+_H with the smallest x"),
+    GapRole("behind_iv", "each", ("minus_i",), True, "every vehicle of C-_I"),
+    GapRole("behind_hv", "each", ("minus_h",), True, "every vehicle of C-_H"),
+    GapRole("target_ahead", "nearest-ahead", (), False,
+            "c^j1: the nearest vehicle with x >= x(c^h) in the HV's target lane"),
+    GapRole("target_behind", "nearest-behind", (), True,
+            "c^i: the nearest vehicle with x <= x(c^h) in the HV's target lane"),
+)}
+
+
+def gating_conditions(protocol: Protocol, cls: str) -> tuple[str, ...]:
+    """The conditions a vehicle of class *cls* must meet to move from wait to processing (the lane change
+    protocol (i)-(iv) for an IV, the HV rule's (i)-(ii) for an HV): the protocol's conditions with ``who == cls``,
+    in id order. The FSM transition wait -> processing of Fig. 3 is exactly "all of these are satisfied"."""
+    return tuple(sorted(cid for cid, c in protocol.conditions.items() if c.who == cls))
+
+
+@dataclass(frozen=True)
+class ConditionCheck:
+    """One condition as the engines evaluate it: margin = gap - rhs [m] in ``gap``, ``v`` (own speed), the other
+    vehicle's speed (``vL`` or ``vF``, per ``role``) and ``T``; it holds when ``satisfied(margin, strict)``."""
+
+    id: str
+    role: GapRole
+    margin: sp.Expr
+    strict: bool
+
+
+def condition_check(protocol: Protocol, cid: str, interp: Interpretation) -> ConditionCheck:
+    """Condition *cid* of the protocol as a ``ConditionCheck`` (``condition_margin`` and the condition's role)."""
+    cond = protocol.condition(cid)
+    return ConditionCheck(cid, GAP_ROLES[cond.gap], condition_margin(protocol, cid, interp), cond.strict)
+
+
+def satisfied(margin: Any, strict: bool) -> Any:
+    """Whether a condition margin [m] meets its condition: ``> 0`` when strict, ``>= 0`` otherwise (any number kind,
+    ``ball.Ball`` included: a comparison there is decided for every point of the ball or raises)."""
+    return margin > 0 if strict else margin >= 0
+
+
+def seen_state(cls: str, state: str) -> str:
+    """The state s(t-h) of a vehicle as IVs read it: "for HVs ahead of them, IVs conservatively consider an 'on'
+    turn light as an indication of a state being equal to processing" (Section III); an HV's light is on in wait
+    and processing (Fig. 3)."""
+    return "processing" if cls == "hv" and state in ("wait", "processing") else state
 
 
 def cj_protocol(protocol: Protocol, interp: Interpretation) -> tuple[Protocol, str]:

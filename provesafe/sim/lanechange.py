@@ -7,10 +7,11 @@ For HVs ahead, IVs read a turn light that is on as state ``processing`` (Section
 
 * ``safety_sets(view, i)``: C+_I1, C+_I2, C+_H, C-_I, C-_H and C^Yield of vehicle i, literally as
   printed (C+_H and C-_H contain every HV ahead / behind, in any lane, as eq. (11) and (13) say).
-* ``lane_change_conditions(...)``: the lane-change protocol (i)-(iv) for an IV in state wait, with the
-  right-hand sides from ``Protocol.condition_rhs`` (never re-typed).
-
-* ``hv_conditions(...)``: the HV rule's lane-change conditions (i)-(ii) (``hv.i`` / ``hv.ii``).
+* ``lane_change_conditions(...)``: the lane-change protocol (i)-(iv) for an IV in state wait, and
+* ``hv_conditions(...)``: the HV rule's lane-change conditions (i)-(ii): both evaluate the claims of
+  ``claims.lane_change`` -- which conditions gate the class's wait -> processing (``gating_conditions``), which
+  vehicle each is checked against (``GAP_ROLES``), its margin gap - rhs and strictness (``condition_check``,
+  ``satisfied``); nothing here composes a condition.
 * ``lemma2_time(...)``: the T of condition (iv) per Lemma 2 and the ``lemma2.sign`` reading, with Lemma 2's
   own hypotheses (d_s > 3 W_l / sqrt 2, eq. (16)) evaluated and recorded.
 * ``audit_lane_changes(trace, ...)``: the independent monitor -- every lane-change start in a trace is
@@ -134,14 +135,65 @@ def _rhs(protocol: Protocol, interp: Interpretation, params: Params, cid: str, *
     return _condition(Setting.of(protocol, params, interp), cid)(**args)  # type: ignore[no-any-return]
 
 
+@dataclass(frozen=True)
+class _Check:
+    """A condition's claim (``claims.lane_change.condition_check``) with its margin compiled for the setting."""
+
+    check: lane_change.ConditionCheck
+    margin: Compiled
+
+    def at(self, gap: Any, own: Any, other: Any, T: Any) -> Any:
+        """The margin gap - rhs [m] for the gap, the own speed, the other vehicle's speed (in the role's slot)."""
+        slots = {"gap": gap, "v": own, "vL": other, "vF": other, "T": T}
+        return self.margin(**{n: slots[n] for n in self.margin.names})
+
+
+def _checks(setting: Setting, cls: str) -> list[_Check]:
+    """The conditions gating class *cls*'s wait -> processing, compiled once per setting."""
+    def build() -> list[_Check]:
+        protocol, interp = setting.protocol, setting.interpretation
+        out = []
+        for cid in lane_change.gating_conditions(protocol, cls):
+            chk = lane_change.condition_check(protocol, cid, interp)
+            out.append(_Check(chk, _compile(chk.margin, setting.params, protocol.condition(cid).who)))
+        return out
+    return setting.compiled("condition-checks", cls, build=build)  # type: ignore[no-any-return]
+
+
+def _evaluate(check: _Check, X: Sequence[Any], V: Sequence[Any], i: int, others: Sequence[int],
+              T: Any) -> ConditionResult:
+    """One condition for vehicle *i* against *others* (the role's vehicles): every margin must satisfy it;
+    vacuous (holds, margin None) without any."""
+    role = check.check.role
+    ms = [check.at(X[i] - X[k] if role.behind else X[k] - X[i], V[i], V[k], T) for k in others]
+    if not ms:
+        return ConditionResult(check.check.id, True, None)
+    return ConditionResult(check.check.id, all(lane_change.satisfied(m, check.check.strict) for m in ms),
+                           rmin(ms) if len(ms) > 1 else ms[0])
+
+
+def _select(role: lane_change.GapRole, protocol: Protocol, interp: Interpretation, params: Params,
+            X: Sequence[Any], V: Sequence[Any], i: int, members: Iterable[int]) -> list[int]:
+    """The vehicles of *members* a condition of *role* is checked against (``GapRole.select``)."""
+    members = sorted(members)
+    if not members:
+        return []
+    if role.select == "cj":
+        j = cj_of(protocol, interp, params, X, V, i, members)
+        return [] if j is None else [j]
+    if role.select == "min-x":
+        return [min(members, key=lambda c: (X[c], c))]
+    return members
+
+
 def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, view: LaneView,
                            v: Sequence[Any], i: int, *, T: Any) -> list[ConditionResult]:
-    """The lane-change protocol (i)-(iv) for IV *i* in state wait (Section III.B).
-
-    c^j: the vehicle of C+_I1 minimising x(c) - x(c^i) + d_s(v(c), a) (MPC (15)); c^l: the vehicle of
-    C*_I2 u C+_H with the smallest x (``cstar`` literal: C*_I2 = C+_I2); (iii) over C-_I, (iv) over C-_H
-    with the time T [s]. v: speeds over the previous slot [m/s]. Evaluated exactly: float inputs are
-    taken at their exact binary value (``Fraction(float)``), so the result is exact for the given state.
+    """The lane-change protocol (i)-(iv) for IV *i* in state wait (Section III.B): the conditions gating an IV's
+    wait -> processing, each checked against its role's vehicles (``claims.lane_change.GAP_ROLES``): c^j the vehicle
+    of C+_I1 chosen by MPC (15)'s rule, c^l the one of C*_I2 u C+_H with the smallest x (``cstar`` literal:
+    C*_I2 = C+_I2), every vehicle of C-_I and of C-_H, with the time T [s]. v: speeds over the previous slot [m/s].
+    Evaluated exactly: float inputs are taken at their exact binary value (``Fraction(float)``), so the result is
+    exact for the given state.
     """
     interp = interp or Interpretation()
     sets = safety_sets(view, i)
@@ -149,24 +201,10 @@ def lane_change_conditions(protocol: Protocol, interp: Interpretation | None, pa
     V = [real(s) for s in v]
     T = real(T)
     out: list[ConditionResult] = []
-    xi = X[i]
-    j = cj_of(protocol, interp, params, X, V, i, sets.plus_i1)
-    if j is not None:
-        m = X[j] - xi - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
-        out.append(ConditionResult("iv.i", m >= 0, m))
-    else:
-        out.append(ConditionResult("iv.i", True, None))
-    cand = sets.plus_i2 | sets.plus_h
-    if cand:
-        l_ = min(cand, key=lambda c: (X[c], c))
-        m = X[l_] - xi - _rhs(protocol, interp, params, "iv.ii", v=V[i])
-        out.append(ConditionResult("iv.ii", m >= 0, m))
-    else:
-        out.append(ConditionResult("iv.ii", True, None))
-    ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in sets.minus_i]
-    out.append(ConditionResult("iv.iii", all(m >= 0 for m in ms), rmin(ms) if ms else None))
-    ms = [xi - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in sets.minus_h]
-    out.append(ConditionResult("iv.iv", all(m >= 0 for m in ms), rmin(ms) if ms else None))
+    for check in _checks(Setting.of(protocol, params, interp), "iv"):
+        role = check.check.role
+        members = set().union(*(getattr(sets, name) for name in role.sets))
+        out.append(_evaluate(check, X, V, i, _select(role, protocol, interp, params, X, V, i, members), T))
     return out
 
 
@@ -205,25 +243,24 @@ def hv_neighbours(x: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -
                         max(behind, key=lambda c: (x[c], -c)) if behind else None)
 
 
+def _hv_others(role: lane_change.GapRole, nb: HVNeighbours) -> list[int]:
+    """The vehicle an HV rule condition of *role* is checked against: c^j1 (nearest ahead) or c^i (nearest behind)
+    in the target lane."""
+    k = nb.j1 if role.select == "nearest-ahead" else nb.behind
+    return [] if k is None else [k]
+
+
 def hv_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, x: Sequence[Any],
                   v: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -> list[ConditionResult]:
-    """HV lane-change conditions (i)-(ii) of the rule for HVs in multi-lane traffic (strict inequalities,
-    right-hand sides ``hv.i`` / ``hv.ii`` from the protocol); vacuous when c^j1 / c^i does not exist."""
+    """The HV rule's lane-change conditions (i)-(ii) for HV *h* with target lane *alpha_h*: the conditions gating an
+    HV's wait -> processing (``claims.lane_change``), c^j1 / c^i by ``hv_neighbours``; vacuous when that vehicle
+    does not exist."""
     interp = interp or Interpretation()
     nb = hv_neighbours(x, beta, alpha_h, h)
     X = [real(z) for z in x]
-    out = []
-    if nb.j1 is None:
-        out.append(ConditionResult("hv.i", True, None))
-    else:
-        m = X[nb.j1] - X[h] - _rhs(protocol, interp, params, "hv.i", v=real(v[h]))
-        out.append(ConditionResult("hv.i", m > 0, m))
-    if nb.behind is None:
-        out.append(ConditionResult("hv.ii", True, None))
-    else:
-        m = X[h] - X[nb.behind] - _rhs(protocol, interp, params, "hv.ii", vF=real(v[nb.behind]))
-        out.append(ConditionResult("hv.ii", m > 0, m))
-    return out
+    V = [real(s) for s in v]
+    return [_evaluate(check, X, V, h, _hv_others(check.check.role, nb), None)
+            for check in _checks(Setting.of(protocol, params, interp), "hv")]
 
 
 # --- Lemma 2: the time T of condition (iv) ----------------------------------------------------
@@ -279,6 +316,8 @@ class StartCheck:
     margins: dict[str, Any]
     holds: bool | None
     T: Any = None
+    failed: tuple[str, ...] = ()
+    """The conditions that did not hold (``claims.lane_change.satisfied``)."""
 
 
 def audit_lane_changes(trace: Any, protocol: Protocol, params: Params,
@@ -317,46 +356,49 @@ def _check_start(trace: Any, protocol: Protocol, params: Params, interp: Interpr
     prev = [str(s) for s in fsm[t - 1]]
     alpha = [specs[k].target_lane if prev[k] in ("wait", "processing") and specs[k].target_lane is not None
              else beta[k] for k in range(n)]
-    seen = [("processing" if specs[k].cls == "hv" and prev[k] in ("wait", "processing") else prev[k])
-            for k in range(n)]
+    seen = [lane_change.seen_state(specs[k].cls, prev[k]) for k in range(n)]
+    setting = Setting.of(protocol, params, interp)
     if specs[i].cls == "hv":
         hv_margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i)
-        holds = all(m is None or m > 0 for m in hv_margins.values())
-        return StartCheck(t, i, "hv", beta[i], alpha[i], hv_margins, holds)
+        return _start(t, i, "hv", beta[i], alpha[i], hv_margins, _checks(setting, "hv"), None)
     own = {beta[i], alpha[i]}
     isiv = [s.cls == "iv" for s in specs]
-    i1 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and beta[j] in own and seen[j] == "free"]
-    i2 = [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and seen[j] in ("wait", "processing")
-          and (alpha[j] in own or beta[j] in own)]
-    hp = [j for j in range(n) if j != i and not isiv[j] and X[i] <= X[j]]
-    mi = [k for k in range(n) if k != i and isiv[k] and X[i] >= X[k]
-          and (beta[k] in own or (alpha[k] in own and seen[k] == "processing"))]
-    mh = [k for k in range(n) if k != i and not isiv[k] and X[i] >= X[k]]
+    sets = {
+        "plus_i1": [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and beta[j] in own
+                    and seen[j] == "free"],
+        "plus_i2": [j for j in range(n) if j != i and isiv[j] and X[i] <= X[j] and seen[j] in ("wait", "processing")
+                    and (alpha[j] in own or beta[j] in own)],
+        "plus_h": [j for j in range(n) if j != i and not isiv[j] and X[i] <= X[j]],
+        "minus_i": [k for k in range(n) if k != i and isiv[k] and X[i] >= X[k]
+                    and (beta[k] in own or (alpha[k] in own and seen[k] == "processing"))],
+        "minus_h": [k for k in range(n) if k != i and not isiv[k] and X[i] >= X[k]],
+    }
     T = lemma2_time(protocol, interp, params, V[i]).T
     margins: dict[str, Any] = {}
-    if i1:
-        j = min(i1, key=lambda c: (X[c] - X[i] + _rhs(protocol, interp, params, "iv.ii", v=V[c]), c))
-        margins["iv.i"] = X[j] - X[i] - _rhs(protocol, interp, params, "iv.i", v=V[i], vL=V[j])
-    else:
-        margins["iv.i"] = None
-    cand = i2 + hp
-    margins["iv.ii"] = (rmin([X[c] for c in cand]) - X[i] - _rhs(protocol, interp, params, "iv.ii", v=V[i])
-                        if cand else None)
-    margins["iv.iii"] = (rmin([X[i] - X[k] - _rhs(protocol, interp, params, "iv.iii", vF=V[k]) for k in mi])
-                         if mi else None)
-    margins["iv.iv"] = (rmin([X[i] - X[k] - _rhs(protocol, interp, params, "iv.iv", T=T) for k in mh])
-                        if mh else None)
-    holds = all(m is None or m >= 0 for m in margins.values())
-    return StartCheck(t, i, "iv", beta[i], alpha[i], margins, holds, T)
+    for check in _checks(setting, "iv"):
+        role = check.check.role
+        members = sorted({k for name in role.sets for k in sets[name]})
+        margins[check.check.id] = _evaluate(check, X, V, i, _select(role, protocol, interp, params, X, V, i, members),
+                                            T).margin
+    return _start(t, i, "iv", beta[i], alpha[i], margins, _checks(setting, "iv"), T)
+
+
+def _start(t: int, i: int, cls: str, src: int, dst: int, margins: dict[str, Any], checks: list[_Check],
+           T: Any) -> StartCheck:
+    """A ``StartCheck`` with ``holds`` and ``failed`` from each condition's strictness (vacuous ones hold)."""
+    strict = {c.check.id: c.check.strict for c in checks}
+    failed = tuple(k for k, m in margins.items() if m is not None and not lane_change.satisfied(m, strict[k]))
+    return StartCheck(t, i, cls, src, dst, margins, not failed, T, failed)
 
 
 def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: list[Any], V: list[Any],
               beta: list[int], target: int, h: int) -> dict[str, Any]:
-    """The HV rule's (i) for c^j1 (the nearest vehicle ahead in the target lane) and (ii) for c^i (the nearest
-    one behind it there: argmax of x, as the rule defines it; ties by index as ``hv_neighbours``)."""
+    """The HV rule's conditions for c^j1 (the nearest vehicle ahead in the target lane) and c^i (the nearest one
+    behind it there: argmax of x, as the rule defines it; ties by index as ``hv_neighbours``), recomputed from the
+    positions; the margins from the conditions' claims."""
     ahead = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] >= X[h]]
     behind = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] <= X[h]]
-    m1 = (rmin([X[c] for c in ahead]) - X[h] - _rhs(protocol, interp, params, "hv.i", v=V[h])) if ahead else None
-    ci = max(behind, key=lambda c: (X[c], -c)) if behind else None
-    m2 = None if ci is None else X[h] - X[ci] - _rhs(protocol, interp, params, "hv.ii", vF=V[ci])
-    return {"hv.i": m1, "hv.ii": m2}
+    nb = HVNeighbours(None, min(ahead, key=lambda c: (X[c], c)) if ahead else None,
+                      max(behind, key=lambda c: (X[c], -c)) if behind else None)
+    return {check.check.id: _evaluate(check, X, V, h, _hv_others(check.check.role, nb), None).margin
+            for check in _checks(Setting.of(protocol, params, interp), "hv")}

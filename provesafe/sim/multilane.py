@@ -207,8 +207,7 @@ class _Run:
 
     def seen_states(self) -> list[str]:
         """s(t-h) as IVs see it: an HV with its turn light on reads as processing."""
-        return [("processing" if self.cls[k] == "hv" and self.fsm_prev[k] in ("wait", "processing")
-                 else self.fsm_prev[k]) for k in range(self.n)]
+        return [lane_change.seen_state(self.cls[k], self.fsm_prev[k]) for k in range(self.n)]
 
     def view(self) -> LaneView:
         alpha = [self.alpha[k] if self.fsm_prev[k] in ("wait", "processing") else self.beta[k] for k in range(self.n)]
@@ -629,8 +628,7 @@ class _Run:
                 worst = rmin([m for m in chk.margins.values() if m is not None])  # exact (or enclosed)
                 self.tracker.event("lane-change", chk.step, chk.vehicle, worst,
                                    f"lane change {chk.from_lane}->{chk.to_lane} started while "
-                                   + ", ".join(k for k, m in chk.margins.items() if m is not None and
-                                               (m <= 0 if chk.cls == 'hv' else m < 0)) + " failed")
+                                   + ", ".join(chk.failed) + " failed")
         trace.violations = self.tracker.violations
         trace.meta = {
             "protocol": self.protocol.id, "protocol_hash": self.protocol.hash(), "interpretation": self.interp.label(),
