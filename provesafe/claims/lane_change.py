@@ -117,6 +117,17 @@ def seen_state(cls: str, state: str) -> str:
     return "processing" if cls == "hv" and state in ("wait", "processing") else state
 
 
+HV_ROWS_BY_STATE = {"free": "multi.hv", "wait": "multi.hv", "processing": "multi.hv.processing"}
+"""The rule-table row an HV keeps in each FSM state (Rule for HVs in multi-lane traffic)."""
+
+
+def hv_followed(state: str) -> tuple[str, ...]:
+    """Whom an HV follows with its row in *state*: c^j2 (its leader in the current lane) in free and wait, c^j2 and
+    c^j1 (the nearest vehicle with x >= x(c^h) in the target lane) in processing (Rule for HVs in multi-lane
+    traffic)."""
+    return ("j2", "j1") if state == "processing" else ("j2",)
+
+
 def cj_protocol(protocol: Protocol, interp: Interpretation) -> tuple[Protocol, str]:
     """(protocol with the row ``lane.cj``, ``lane.cj``): MPC (15)'s c^j constraint is MPC (5)'s constraint with
     condition (i)'s distance (D0) and the lane-change a_min. The row is always its own (never borrowed from a

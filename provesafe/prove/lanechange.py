@@ -9,15 +9,15 @@ straight slot (theta = omega = 0), which MPC (15) and the HV rule allow, so it i
 
 The obligations (``SPECS`` entries appended in ``obligations.py``):
 
-* ``lemma1.cj`` -- c^i and c^j (condition (i), MPC (15)'s row to c^j);
-* ``lemma1.cl`` -- c^i and c^l (condition (ii)), the c^l rows from slot to slot, and condition (iii) for a
+* ``lanechange.cj`` -- c^i and c^j (condition (i), MPC (15)'s row to c^j);
+* ``lanechange.cl`` -- c^i and c^l (condition (ii)), the c^l rows from slot to slot, and condition (iii) for a
   vehicle that joins C*_I2;
-* ``thm4.yield`` -- an IV yielding to a vehicle in processing keeps its yield row;
-* ``thm4.yield-entry`` -- the yield row when a vehicle enters C^Yield (an HV's light, an IV's lane change);
-* ``thm4.hv-change`` -- an HV changing lanes (the HV rule's (i)-(ii), the processing row);
-* ``thm4.hv-behind-change`` -- an HV behind a lane-changing IV (condition (iv));
-* ``thm4.hv-follows-iv`` -- an HV following an IV (the leader's braking under ``multi.iv-hv-behind``);
-* ``thm4.completion`` -- the rows switched by the FSM transitions.
+* ``lanechange.yield`` -- an IV yielding to a vehicle in processing keeps its yield row;
+* ``lanechange.yield-entry`` -- the yield row when a vehicle enters C^Yield (an HV's light, an IV's lane change);
+* ``lanechange.hv-change`` -- an HV changing lanes (the HV rule's (i)-(ii), the processing row);
+* ``lanechange.hv-behind`` -- an HV behind a lane-changing IV (condition (iv));
+* ``lanechange.hv-follows-iv`` -- an HV following an IV (the leader's braking under ``multi.iv-hv-behind``);
+* ``lanechange.completion`` -- the rows switched by the FSM transitions.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def _static_obstacle(protocol: Protocol, interp: Interpretation, params: Params,
     return worst[0], worst[1], steps
 
 
-# -- lemma1.cj -------------------------------------------------------------------------------------------
+# -- lanechange.cj ---------------------------------------------------------------------------------------------
 
 def _lemma1_cj(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     from .obligations import _step_parts
@@ -129,7 +129,7 @@ def _lemma1_cj(protocol: Protocol, params: Params, interp: Interpretation) -> li
     return parts + _step_parts(lproto, params, interp, rk, "a_i")
 
 
-# -- lemma1.cl -------------------------------------------------------------------------------------------
+# -- lanechange.cl ---------------------------------------------------------------------------------------------
 
 def _cl_start_replay(protocol: Protocol, interp: Interpretation, params: Params, cid: str) -> Replay:
     cond = _condition_holds(protocol, interp, params, cid)
@@ -254,7 +254,7 @@ def _thm4_yield(protocol: Protocol, params: Params, interp: Interpretation) -> l
     return parts
 
 
-# -- thm4.yield-entry -------------------------------------------------------------------------------------
+# -- lanechange.yield-entry ------------------------------------------------------------------------------------
 
 def _yield_horizon_replay(protocol: Protocol, interp: Interpretation, params: Params,
                           hypothesis: Callable[[dict[str, Fraction]], tuple[bool, Fraction]]) -> Replay:
@@ -303,7 +303,7 @@ def _thm4_yield_entry(protocol: Protocol, params: Params, interp: Interpretation
     ]
 
 
-# -- thm4.hv-change ---------------------------------------------------------------------------------------
+# -- lanechange.hv-change --------------------------------------------------------------------------------------
 
 def _thm4_hv_change(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     rk = LP.HV_PROCESSING_ROW
@@ -325,7 +325,7 @@ def _thm4_hv_change(protocol: Protocol, params: Params, interp: Interpretation) 
     return parts
 
 
-# -- thm4.hv-behind-change ------------------------------------------------------------------------------------
+# -- lanechange.hv-behind --------------------------------------------------------------------------------------
 
 def _hv_behind_replay(protocol: Protocol, interp: Interpretation, params: Params, straight: bool) -> Replay:
     rhs = _exact(protocol.condition_rhs("iv.iv", interp), params, "iv")
@@ -373,7 +373,7 @@ def _thm4_hv_behind_change(protocol: Protocol, params: Params, interp: Interpret
     ]
 
 
-# -- thm4.hv-follows-iv ----------------------------------------------------------------------------------------
+# -- lanechange.hv-follows-iv ----------------------------------------------------------------------------------
 
 def _chain_replay(protocol: Protocol, interp: Interpretation, params: Params, a_lead: Fraction,
                   pred: safety.GapPredicate) -> Replay:
@@ -422,7 +422,7 @@ def _thm4_hv_follows_iv(protocol: Protocol, params: Params, interp: Interpretati
     ]
 
 
-# -- thm4.completion -----------------------------------------------------------------------------------------
+# -- lanechange.completion -------------------------------------------------------------------------------------
 
 def _thm4_completion(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     lproto, cj = LC.cj_protocol(protocol, interp)

@@ -192,7 +192,7 @@ class _Run:
         self.models: dict[str, HorizonModel] = {}
         self.dists: dict[str, _Distance] = {}
         self.hv_rules: dict[str, HVRule] = {k: hv_rule(protocol, interp, params, k)
-                                            for k in ("multi.hv", "multi.hv.processing")}
+                                            for k in sorted(set(lane_change.HV_ROWS_BY_STATE.values()))}
         self.hv_dist = {k: _distance(build_model(protocol, k, interp, params, 1, cls="hv")) for k in self.hv_rules}
         self.threshold, self.strict = collision_threshold(interp, params)
         self.keys_used: list[set[str]] = [set() for _ in range(n)]
@@ -317,13 +317,15 @@ class _Run:
     def decide_hv(self, step: int, i: int, same: list[int], lo: float, hi: float, u: list[Any], drow: list[float],
                   mrow: list[float]) -> None:
         h = self.h
-        j2 = min(same, key=lambda c: (self.x[c], c)) if same else None
-        key = "multi.hv.processing" if self.fsm[i] == "processing" else "multi.hv"
-        followed = [] if j2 is None else [j2]
-        if self.fsm[i] == "processing":
-            j1 = hv_neighbours(self.x, self.beta, self.alpha[i], i).j1
-            if j1 is not None and j1 not in followed:
-                followed.append(j1)
+        state = self.fsm[i]
+        key = lane_change.HV_ROWS_BY_STATE[state]
+        nb = hv_neighbours(self.x, self.beta, self.alpha[i], i) if state == "processing" else None
+        followed: list[int] = []
+        for role in lane_change.hv_followed(state):
+            j = (min(same, key=lambda c: (self.x[c], c)) if same else None) if role == "j2" else \
+                (nb.j1 if nb is not None else None)
+            if j is not None and j not in followed:
+                followed.append(j)
         self.keys_used[i].add(key)
         if not followed:
             a = accel_at(self.sc.leader.get(self.beta[i], ()), step)

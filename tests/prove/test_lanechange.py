@@ -27,19 +27,19 @@ PAPER = load_params("paper")
 PAPER3 = replace(PAPER, horizon=3)
 """The paper's parameters with a horizon of 3 slots (the same verdicts, a faster decision)."""
 
-LANE_CHANGE_IDS = ("lemma1.cj", "lemma1.cl", "thm4.yield", "thm4.yield-entry", "thm4.hv-change",
-                   "thm4.hv-behind-change", "thm4.hv-follows-iv", "thm4.completion")
+LANE_CHANGE_IDS = ("lanechange.cj", "lanechange.cl", "lanechange.yield", "lanechange.yield-entry",
+                   "lanechange.hv-change", "lanechange.hv-behind", "lanechange.hv-follows-iv", "lanechange.completion")
 
 # protocol item -> (broken variant, obligation, a reading where the paper's item is proved, refuting part)
 ITEMS = {
-    "iv.i": ("broken-lc-iv-i", "lemma1.cj", "d0.sign=floor", "start: condition (i)"),
-    "iv.ii": ("broken-lc-iv-ii", "lemma1.cl", "default", "start: condition (ii)"),
-    "iv.iii": ("broken-lc-iv-iii", "lemma1.cl", "default", "join: condition (iii)"),
-    "iv.iv": ("broken-lc-iv-iv", "thm4.hv-behind-change", "lane.a=hv,multi.hv-distance=ds", "invariant"),
-    "hv.i": ("broken-lc-hv-i", "thm4.hv-change", "multi.hv-distance=ds", "start: the HV rule's (i)"),
-    "hv.ii": ("broken-lc-hv-ii", "thm4.hv-change", "multi.hv-distance=ds", "behind: the HV rule's (ii)"),
-    "multi.iv.yield": ("broken-lc-yield-d0", "thm4.yield", "lead.accel=hardest", "step: maximal braking"),
-    "multi.hv.processing": ("broken-lc-hv-processing-d0", "thm4.hv-change", "multi.hv-distance=ds",
+    "iv.i": ("broken-lc-iv-i", "lanechange.cj", "d0.sign=floor", "start: condition (i)"),
+    "iv.ii": ("broken-lc-iv-ii", "lanechange.cl", "default", "start: condition (ii)"),
+    "iv.iii": ("broken-lc-iv-iii", "lanechange.cl", "default", "join: condition (iii)"),
+    "iv.iv": ("broken-lc-iv-iv", "lanechange.hv-behind", "lane.a=hv,multi.hv-distance=ds", "invariant"),
+    "hv.i": ("broken-lc-hv-i", "lanechange.hv-change", "multi.hv-distance=ds", "start: the HV rule's (i)"),
+    "hv.ii": ("broken-lc-hv-ii", "lanechange.hv-change", "multi.hv-distance=ds", "behind: the HV rule's (ii)"),
+    "multi.iv.yield": ("broken-lc-yield-d0", "lanechange.yield", "lead.accel=hardest", "step: maximal braking"),
+    "multi.hv.processing": ("broken-lc-hv-processing-d0", "lanechange.hv-change", "multi.hv-distance=ds",
                             "step: braking keeps the processing row"),
 }
 
@@ -91,10 +91,10 @@ def _part(oid: str, name: str, params=PAPER, reading: str = "default"):  # type:
 def test_hv_light_beside_an_iv_refutes_the_yield_row() -> None:
     """An HV switching its light on right beside an IV (both at 20 m/s, gap 0) leaves the IV's yield row
     d_s(v, a_h) unreachable: with both braking alike the k=0 margin is -d_s(20 - 6/100, -6) = -100/3 m exactly."""
-    result = _one("thm4.yield-entry", LMK, PAPER3, "default")
+    result = _one("lanechange.yield-entry", LMK, PAPER3, "default")
     assert Verdict.REFUTED == result.verdict
     assert result.reason.startswith("entry: an HV switches its light on")
-    light = _part("thm4.yield-entry", "entry: an HV switches its light on")
+    light = _part("lanechange.yield-entry", "entry: an HV switches its light on")
     rr = light.replay({"v": F(20), "vL": F(20), "gap": F(0)})
     assert rr.violated and rr.admissible
     assert F(-100, 3) == rr.margin
@@ -104,7 +104,7 @@ def test_lane_change_start_puts_the_follower_into_yield_too_late() -> None:
     """Condition (iii) at the start does not give the IV behind its yield row one slot later, on either reading
     of lane.a (a_i: d_s(v, a_i) < d_s(v, a_h); a_h: the slot of motion before C^Yield sees the change)."""
     for reading in ("lane.a=iv", "lane.a=hv"):
-        result = _one("thm4.yield-entry", LMK, PAPER3, reading)
+        result = _one("lanechange.yield-entry", LMK, PAPER3, reading)
         assert any(p.startswith("entry: an IV starts its lane change") for p in _refuting_parts(result)), reading
 
 
@@ -112,7 +112,7 @@ def test_iv_hv_behind_literal_collides() -> None:
     """multi.iv-hv-behind=literal: an IV followed by an HV keeps the leader's row and may brake with a^i_min; from
     the HV's row (both at 42 m/s, 20003/10000 m apart) both braking to rest collide at slot 141 by 19/10000 m -- the
     hunter's finding of issue 14, here from the obligation itself."""
-    result = _one("thm4.hv-follows-iv", LMK, PAPER, "default")
+    result = _one("lanechange.hv-follows-iv", LMK, PAPER, "default")
     assert Verdict.REFUTED == result.verdict
     cx = result.counterexample
     assert cx is not None and cx["replayed"]
@@ -122,24 +122,24 @@ def test_iv_hv_behind_literal_collides() -> None:
 
 def test_iv_hv_behind_d1_is_safe_where_d0_has_its_floor() -> None:
     """With Theorem 2 (ii) applied in multi-lane traffic (d1) the IV brakes with a^h_min and the HV's row holds."""
-    result = _one("thm4.hv-follows-iv", LMK, PAPER3, "multi.iv-hv-behind=d1,d0.sign=floor")
+    result = _one("lanechange.hv-follows-iv", LMK, PAPER3, "multi.iv-hv-behind=d1,d0.sign=floor")
     assert Verdict.PROVED == result.verdict, result.reason
 
 
 def test_completion_with_lane_a_iv_leaves_the_iv_too_close_to_an_hv() -> None:
     """A lane-changing IV that kept d_s(v, a^i_min) to an HV (its c^l) owes it d_s(v, a^h_min) once it is free: at
     42 m/s the deficit is 42^2 (1/12 - 1/16) + (8 - 6) 10^-4 / 2 = 367499/10000 m."""
-    part = _part("thm4.completion", "the lane-changing IV behind an HV")
+    part = _part("lanechange.completion", "the lane-changing IV behind an HV")
     rr = part.replay({"v": F(42), "vL": F(0)})
     assert rr.violated
     assert F(-367499, 10000) == rr.margin
-    assert not _part("thm4.completion", "the lane-changing IV behind an HV", reading="lane.a=hv").replay(
+    assert not _part("lanechange.completion", "the lane-changing IV behind an HV", reading="lane.a=hv").replay(
         {"v": F(42), "vL": F(0)}).violated
 
 
 def test_lemma1_cl_holds_on_every_reading() -> None:
     """Conditions (ii) and (iii) and the c^l rows of MPC (15) (x_t(c^l) held fixed) are right on every reading."""
-    results = obligation_results("lemma1.cl", LMK, PAPER3)
+    results = obligation_results("lanechange.cl", LMK, PAPER3)
     assert len(results) >= 2
     assert all(Verdict.PROVED == r.verdict for r in results), [r.reason for r in results]
 
@@ -147,7 +147,7 @@ def test_lemma1_cl_holds_on_every_reading() -> None:
 def test_hv_behind_change_is_not_refuted_by_its_superset_part() -> None:
     """The completion part quantifies over a superset (the IV's along-lane travel taken as 0): violated on the
     default reading, it leaves the obligation unknown, never refuted."""
-    result = _one("thm4.hv-behind-change", LMK, PAPER3, "default")
+    result = _one("lanechange.hv-behind", LMK, PAPER3, "default")
     assert Verdict.UNKNOWN == result.verdict
     assert "completion" in result.reason
 

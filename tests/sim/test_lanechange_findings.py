@@ -24,8 +24,8 @@ def _replay(oid: str, name: str, point: dict[str, F]):  # type: ignore[no-untype
 def test_hv_light_beside_an_iv_makes_its_mpc_infeasible_at_once() -> None:
     """An HV that switches its light on right beside an IV (both 20 m/s) puts the IV into C^Yield at gap 0: the
     exact multi-lane replay finds its MPC (5) infeasible at step 1 by -100/3 m, the margin the obligation
-    thm4.yield-entry computes for the same state."""
-    rr = _replay("thm4.yield-entry", "entry: an HV switches its light on", {"v": F(20), "vL": F(20), "gap": F(0)})
+    lanechange.yield-entry computes for the same state."""
+    rr = _replay("lanechange.yield-entry", "entry: an HV switches its light on", {"v": F(20), "vL": F(20), "gap": F(0)})
     sc = Scenario("light-beside", (VehicleSpec("iv", F(0), F(20), 1), VehicleSpec("hv", F(0), F(20), 0, 1, 0)), 2)
     trace = run(sc, LMK, PAPER, exact=True)
     hits = [v for v in trace.violations if v.property == "mpc-infeasible" and v.vehicle == 0]
@@ -35,7 +35,7 @@ def test_hv_light_beside_an_iv_makes_its_mpc_infeasible_at_once() -> None:
 
 
 def _hv_behind_iv(steps: int) -> Scenario:
-    """thm4.hv-follows-iv's counterexample as a world: an IV (lane 0) braking with a^i_min from 42 m/s, an HV
+    """lanechange.hv-follows-iv's counterexample as a world: an IV (lane 0) braking with a^i_min from 42 m/s, an HV
     20003/10000 m behind it at 42 m/s (its multi.hv row exactly), a third vehicle far away in lane 1."""
     return Scenario("hv-behind-iv", (VehicleSpec("iv", F(20003, 10000), F(42), 0), VehicleSpec("hv", F(0), F(42), 0),
                                      VehicleSpec("iv", F(-500), F(0), 1)), steps,
@@ -44,7 +44,7 @@ def _hv_behind_iv(steps: int) -> Scenario:
 
 def test_iv_hv_behind_literal_collision_reproduces_in_the_simulator() -> None:
     """The obligation's chain (both braking to rest) and the float multi-lane run agree: collision at slot 141."""
-    rr = _replay("thm4.hv-follows-iv", "collision", {"v": F(42), "vL": F(42), "gap": F(20003, 10000)})
+    rr = _replay("lanechange.hv-follows-iv", "collision", {"v": F(42), "vL": F(42), "gap": F(20003, 10000)})
     assert rr.violated and F(-19, 10000) == rr.margin
     trace = run(_hv_behind_iv(150), LMK, PAPER)
     first = min((v for v in trace.violations if v.property == "collision"), key=lambda v: v.step)
