@@ -112,7 +112,7 @@ def _static_obstacle(protocol: Protocol, interp: Interpretation, params: Params,
 
 # -- lanechange.cj ---------------------------------------------------------------------------------------------
 
-def _lemma1_cj(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def cj_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     from .obligations import _step_parts
     lproto, rk = LC.cj_protocol(protocol, interp)
     cond = _condition_holds(protocol, interp, params, "iv.i")
@@ -165,7 +165,7 @@ def _cl_step_replay(protocol: Protocol, interp: Interpretation, params: Params) 
     return run
 
 
-def _lemma1_cl(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def cl_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     N = params.horizon
     return [
         _part("start: condition (ii) -> maximal braking meets MPC (15)'s rows to c^l",
@@ -241,7 +241,7 @@ def _brake_parts(protocol: Protocol, params: Params, interp: Interpretation, rul
     return out
 
 
-def _thm4_yield(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def yield_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     from .obligations import _step_replay
     rk = LP.YIELD_ROW
     lead = LP.yield_leader_brake(interp)
@@ -288,7 +288,7 @@ def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Para
     return run
 
 
-def _thm4_yield_entry(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def yield_entry_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     N = params.horizon
 
     def beside(pt: dict[str, Fraction]) -> tuple[bool, Fraction]:
@@ -305,7 +305,7 @@ def _thm4_yield_entry(protocol: Protocol, params: Params, interp: Interpretation
 
 # -- lanechange.hv-change --------------------------------------------------------------------------------------
 
-def _thm4_hv_change(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def hv_change_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     rk = LP.HV_PROCESSING_ROW
     hv_i = LP._condition(protocol, "hv.i", interp)
     parts = _brake_parts(protocol, params, interp, rk, "start: the HV rule's (i) -> braking keeps the processing row "
@@ -359,7 +359,7 @@ def _completion_replay(protocol: Protocol, interp: Interpretation, params: Param
     return run
 
 
-def _thm4_hv_behind_change(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def hv_behind_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     return [
         _part("invariant: condition (iv) with the time left holds after a slot (any along-lane motion of the IV)",
               LP.hv_behind_invariant(protocol, interp, straight=False), "prove",
@@ -406,7 +406,7 @@ def _chain_replay(protocol: Protocol, interp: Interpretation, params: Params, a_
     return run
 
 
-def _thm4_hv_follows_iv(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def hv_follows_iv_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     rk = LP.HV_ROW
     lead = LP.hv_leader_brake(protocol, rk, interp)
     pred = safety.collision(interp, params)
@@ -424,7 +424,7 @@ def _thm4_hv_follows_iv(protocol: Protocol, params: Params, interp: Interpretati
 
 # -- lanechange.completion -------------------------------------------------------------------------------------
 
-def _thm4_completion(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
+def completion_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     lproto, cj = LC.cj_protocol(protocol, interp)
     a_lane = _a(params, LC.lane_a_name(interp))
     v, vF = SYM["v"], SYM["vF"]

@@ -505,28 +505,28 @@ SPECS.update({s.id: s for s in (
          "braking (lane-change a_min) meets all N rows of MPC (15) to c^j (D0_s with the lane-change a_min), and the "
          "row is kept one slot by maximal braking and by any first move meeting its k=0 constraint, c^j braking with "
          f"at least a^i_min, c^i moving along the lane with at most its speed (u cos theta <= u); {LANE_DEFAULTS}",
-         "Lane change protocol (i); MPC (15); Lemma 1", ("lane.a", "d0.sign"), LCH._lemma1_cj),
+         "Lane change protocol (i); MPC (15); Lemma 1", ("lane.a", "d0.sign"), LCH.cj_parts),
     Spec("lanechange.cl",
          "a lane-changing IV and its c^l (x_t(c^l) held fixed, as printed): condition (ii) implies that maximal "
          "braking meets all N rows of MPC (15) to c^l; a first move feasible for them leaves maximal braking "
          "feasible a slot later whatever c^l does along the lane (w >= 0); and condition (iii) of a vehicle that "
          "starts its lane change ahead of an IV in processing implies that IV's maximal braking meets its rows to "
          "it as a new c^l (the paper's argument for C*_I2; under cstar=literal the newcomer is no c^l at all)",
-         "Lane change protocol (ii)-(iii); MPC (15); Lemma 1", ("lane.a", "ds.dmin"), LCH._lemma1_cl),
+         "Lane change protocol (ii)-(iii); MPC (15); Lemma 1", ("lane.a", "ds.dmin"), LCH.cl_parts),
     Spec("lanechange.yield",
          "an IV yielding to a vehicle in processing (following protocol (ii), row multi.iv.yield) keeps its row one "
          "slot: by maximal braking whatever that vehicle does along the lane, and by any first move meeting the "
          "row's k=0 constraint when it brakes straight with at most its class's a_min (a^i_min for an IV under "
          "MPC (15) with lane.a=iv, a^h_min for an HV); a turning vehicle is covered for maximal braking only; "
          f"{LANE_DEFAULTS}",
-         "Following protocol (ii); C^Yield (14); Theorem 4", ("lane.a", "ds.dmin", "lead.accel"), LCH._thm4_yield),
+         "Following protocol (ii); C^Yield (14); Theorem 4", ("lane.a", "ds.dmin", "lead.accel"), LCH.yield_parts),
     Spec("lanechange.yield-entry",
          "a vehicle entering an IV's C^Yield leaves the IV's yield row satisfiable (maximal braking meets its N "
          "constraints): an HV that switches its light on (free -> wait, no condition in the paper) beside or ahead "
          "of the IV in the lane it wants, and an IV that starts its lane change ahead of it (condition (iii) at t, "
          f"in C^Yield at t+h after one slot of both moving as they may); {LANE_DEFAULTS}",
          "Section III (C^Yield, turn lights); lane change protocol (iii); following protocol (ii); Fig. 3",
-         ("lane.a", "ds.dmin"), LCH._thm4_yield_entry),
+         ("lane.a", "ds.dmin"), LCH.yield_entry_parts),
     Spec("lanechange.hv-change",
          "an HV changing lanes (state processing, row multi.hv.processing to c^j1 and c^j2): the HV rule's (i) lets "
          "maximal braking (a^h_min) keep the row to c^j1 over the first slot, the row is kept slot by slot, the "
@@ -534,7 +534,7 @@ SPECS.update({s.id: s for s in (
          "along-lane motion to prove, straight braking with a^i_min to refute), and the HV rule's (ii) leaves an IV "
          f"behind it in the target lane a satisfiable yield row; {LANE_DEFAULTS}",
          "Rule for HVs in multi-lane traffic (i)-(ii); following protocol (ii); Theorems 3-4",
-         ("ds.dmin", "multi.hv-distance", "d0.sign"), LCH._thm4_hv_change),
+         ("ds.dmin", "multi.hv-distance", "d0.sign"), LCH.hv_change_parts),
     Spec("lanechange.hv-behind",
          "an HV behind a lane-changing IV in its target lane (condition (iv), c^k in C-_H): condition (iv) read "
          "with the time T left holds again a slot later (T - h), the HV moving as its class allows and the IV "
@@ -542,20 +542,20 @@ SPECS.update({s.id: s for s in (
          "is at its multi.hv row to the IV when the IV enters its lane (the IV's along-lane travel taken as 0: "
          "proves only)",
          "Lane change protocol (iv); Theorem 4", ("lane.a", "ds.dmin", "multi.hv-distance", "d0.sign"),
-         LCH._thm4_hv_behind_change),
+         LCH.hv_behind_parts),
     Spec("lanechange.hv-follows-iv",
          "an HV keeping its multi-lane row (multi.hv) behind an IV that brakes straight as its multi-lane row allows "
          "(multi.iv-hv-behind=literal: the row follows the leader only, so a^i_min; d1: Theorem 2 (ii), a^h_min): "
          "maximal braking with a^h_min keeps the HV's row one slot, and from the row both braking to rest never "
          "collide (gap > 0, safe=positive-gap; refutes only: an exact multi-slot replay)",
          "Theorem 4; rule for HVs in multi-lane traffic; following protocol (i)",
-         ("multi.iv-hv-behind", "multi.hv-distance", "d0.sign", "ds.dmin"), LCH._thm4_hv_follows_iv),
+         ("multi.iv-hv-behind", "multi.hv-distance", "d0.sign", "ds.dmin"), LCH.hv_follows_iv_parts),
     Spec("lanechange.completion",
          "when the FSM moves a vehicle out of processing (Fig. 3), every pair whose row switches meets the new row: "
          "for all speeds in [0, v_max], the distance the pair kept (MPC (15)'s rows, the yield row, the HV's "
          "processing row, the range d_s(v, a_min) the paper promises an HV behind a lane-changing IV) is at least "
          "the following row it keeps from then on",
          "Fig. 3; following protocol (i)-(ii); MPC (15); lane change protocol (iv); Theorem 4",
-         ("lane.a", "ds.dmin", "d0.sign", "multi.hv-distance", "multi.iv-hv-behind"), LCH._thm4_completion),
+         ("lane.a", "ds.dmin", "d0.sign", "multi.hv-distance", "multi.iv-hv-behind"), LCH.completion_parts),
 )})
 
