@@ -65,7 +65,7 @@ def _condition_holds(protocol: Protocol, interp: Interpretation, params: Params,
                      ) -> Callable[..., tuple[bool, Fraction]]:
     """Condition *cid* evaluated exactly from its definition: (holds, gap - rhs) for a gap and the slots."""
     cond = protocol.condition(cid)
-    rhs = _exact(protocol.condition_rhs(cid, interp), params, "iv")
+    rhs = _exact(protocol.condition_rhs(cid, interp), params, cond.who)
 
     def check(gap: Fraction, **slots: Fraction) -> tuple[bool, Fraction]:
         m = gap - rhs(**slots)
