@@ -27,7 +27,6 @@ from .build import ReportResult, build_report
 from .settings import Settings
 from .verdicts import Row
 
-
 KINDS = ("safety regression", "safety improvement", "proof step", "coverage")
 
 
