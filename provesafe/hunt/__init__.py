@@ -18,8 +18,8 @@ _EXPORTS = {
     "HuntResult": "hunter",
     "PropertyHunt": "hunter",
     "hunt": "hunter",
-    "KINDS": "strategies",
-    "ScenarioSpace": "strategies",
+    "KINDS": "terms",
+    "ScenarioSpace": "space",
     "random_search": "random_search",
 }
 

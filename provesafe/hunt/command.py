@@ -15,7 +15,7 @@ from typing import Any
 from ..cliutil import add_common, emit, load_common, positive_int
 from ..errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_REFUTED, ProvesafeError, UsageError
 from ..sim.api import PROPERTIES
-from .strategies import KINDS
+from .terms import KINDS
 
 
 def register(sub: Any) -> None:

@@ -29,10 +29,13 @@ from ..interpretations import Interpretation
 from ..params import Params
 from ..protocol import Protocol
 from ..sim.api import PROPERTIES, Segment, Trace
+from .corners import corner_cases
 from .counterexample import Counterexample, Found, ReplayResult, check_exact, first_violation, write_counterexample
+from .mixture import HypothesisChooser
 from .phases import ReplayPhase, replay_stored
 from .score import batch_guides, batch_scores, guides, property_scores
-from .strategies import DEFAULT_KINDS, MULTI_LANE_KINDS, Case, HypothesisChooser, ScenarioSpace
+from .space import ScenarioSpace
+from .terms import DEFAULT_KINDS, MULTI_LANE_KINDS, Case
 
 DEFAULT_PROPERTIES = ("collision", "min-gap", "invariant", "mpc-infeasible", "hv-rule")
 """The properties the single-lane scenario kinds can break (``lane-change`` needs multi-lane kinds: a
@@ -234,9 +237,6 @@ class HuntResult:
     def known_violations(self) -> list[PropertyHunt]:
         return [p for p in self.properties.values() if p.status == "known"]
 
-    def best_margins(self) -> dict[str, float | None]:
-        return {k: (p.best_margin if math.isfinite(p.best_margin) else None) for k, p in self.properties.items()}
-
     def to_dict(self) -> dict[str, Any]:
         return {"engine": "hunt", "protocol": self.protocol, "protocol_hash": self.protocol_hash,
                 "params": self.params, "interpretation": self.interpretation, "seed": self.seed,
@@ -394,7 +394,7 @@ def run_corners(space: ScenarioSpace, prop: str, protocol: Protocol, interp: Int
                 limit: int, *, batch: bool = True) -> Case | None:
     """Screen the first *limit* corner cases in order (batchable ones together), counting simulations
     into *out* up to and including the first violation of *prop*; returns that case (None: no hit)."""
-    cases = space.corner_cases()[:limit]
+    cases = corner_cases(space)[:limit]
     screened = evaluate_many(cases, protocol, interp, batch=batch)
     for case, ev in zip(cases, screened, strict=True):
         out.examples += 1
@@ -427,7 +427,7 @@ def search_property(space: ScenarioSpace, prop: str, protocol: Protocol, interp:
     from hypothesis.errors import HypothesisException
 
     out = PropertyHunt(prop)
-    n_corners = min(len(space.corner_cases()), max_examples // 2) if corners else 0
+    n_corners = min(len(corner_cases(space)), max_examples // 2) if corners else 0
     if n_corners:
         hit = run_corners(space, prop, protocol, interp, out, n_corners, batch=batch)
         out.phases = ["corners"]
@@ -502,7 +502,6 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
         phases_run.append("replay")
     deadline = None if budget_s is None else t0 + budget_s
     results: dict[str, PropertyHunt] = {}
-    written: list[str] = []
     for n, prop in enumerate(props):
         known = stored.known(prop)
         if known and not rehunt_known:
@@ -537,8 +536,8 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
         ph.seconds = time.perf_counter() - t1
         results[prop] = ph
     return HuntResult(protocol.id, protocol.hash(), [p.name for p in plist], interp.name, seed, max_examples, budget_s,
-                      budget_s is None, kinds, results, stored, written + [p.file for p in results.values()
-                                                                           if p.status == "new" and p.file],
+                      budget_s is None, kinds, results, stored, [p.file for p in results.values()
+                                                                  if p.status == "new" and p.file],
                       time.perf_counter() - t0, phases_run)
 
 

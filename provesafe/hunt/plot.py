@@ -1,7 +1,4 @@
-"""A PNG of a counterexample's trace: positions, speeds and gaps over time (matplotlib, Agg).
-
-Uses the simulator's own figure (``provesafe.sim.plot.plot_trace``) when it provides one.
-"""
+"""A PNG of a counterexample's trace: positions, speeds and gaps over time (matplotlib, Agg)."""
 
 from __future__ import annotations
 
@@ -11,14 +8,6 @@ from typing import Any
 import numpy as np
 
 from ..sim.api import Trace
-
-
-def _sim_plot() -> Any:
-    try:
-        from ..sim import plot as sim_plot  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    return getattr(sim_plot, "plot_trace", None)
 
 
 def _floats(a: Any) -> np.ndarray:

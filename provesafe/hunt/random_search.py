@@ -23,8 +23,10 @@ from dataclasses import dataclass
 from ..errors import ProvesafeError
 from ..interpretations import Interpretation
 from ..protocol import Protocol
+from .choosers import RandomChooser
 from .hunter import Evaluation, evaluate_many, evaluate_reference
-from .strategies import Case, RandomChooser, ScenarioSpace
+from .space import ScenarioSpace
+from .terms import Case
 
 DEFAULT_BATCH_SIZE = 64
 

@@ -75,7 +75,9 @@ def test_random_baseline_draws_the_whole_space() -> None:
 
 def test_corner_examples_satisfy_the_hypotheses() -> None:
     """Every corner example starts at the hypothesis distance and brakes within the protocol's limits."""
-    corners = SPACE.corner_cases()
+    from provesafe.hunt.corners import corner_cases
+
+    corners = corner_cases(SPACE)
     assert len(corners) >= 40
     for case in corners:
         vs = case.scenario.vehicles
