@@ -238,9 +238,17 @@ class Protocol:
         }
 
     def hash(self) -> str:
-        """A short stable hash of the definition (sha256 of the canonical form)."""
-        text = json.dumps(self.canonical(), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        """A short stable hash of the definition (sha256 of the canonical form).
+
+        Computed once per protocol object and kept on it (a protocol is immutable: its tables are never edited
+        after construction, and ``dataclasses.replace`` makes a new object); the canonical form prints every
+        expression, which costs milliseconds, and ``Setting.of`` asks for the hash at every lookup."""
+        cached = self.__dict__.get("_hash")
+        if cached is None:
+            text = json.dumps(self.canonical(), sort_keys=True)
+            cached = hashlib.sha256(text.encode()).hexdigest()[:16]
+            object.__setattr__(self, "_hash", cached)
+        return str(cached)
 
     def summary(self) -> dict[str, object]:
         """Readable description (expressions as text), for `provesafe list` and reports."""

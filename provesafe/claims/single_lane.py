@@ -199,3 +199,30 @@ def prediction_soundness(protocol: Protocol, rule_key: str, interp: Interpretati
         source="MPC (5)",
         depends_on=protocol.prediction_dependencies(),
     )
+
+
+def prediction_breakpoints(protocol: Protocol, rule_key: str, interp: Interpretation, horizon: int,
+                           values: dict[sp.Symbol, sp.Expr]) -> list[sp.Rational]:
+    """The leader speeds vL [m/s] at which MPC (5)'s leader prediction changes piece, for slots k = 0..N+1
+    (the horizon of t and of t+h): the roots in vL of every clipped term (both sides of each ``Max``/``Min``)
+    of the predicted speeds and advances, with the parameters *values* substituted. Only roots of terms linear
+    in vL are returned (rational); the exact searches of the engines take them as search points, so a
+    variant's prediction is searched where its own pieces meet, not where the paper's do."""
+    out: set[sp.Rational] = set()
+    for speed_k, adv_k in leader_prediction(protocol, rule_key, interp, horizon + 2):
+        for e in (speed_k, adv_k):
+            e = e.xreplace(values)
+            terms = [e]
+            for m in e.atoms(sp.Max, sp.Min):
+                terms += [x - y for x in m.args for y in m.args if x is not y]
+            for t in terms:
+                if t.has(sp.Max, sp.Min):
+                    continue
+                poly = sp.Poly(sp.expand(t), vL) if t.free_symbols <= {vL} else None
+                if poly is None or poly.degree() != 1:
+                    continue
+                c1, c0 = poly.all_coeffs()
+                root = -c0 / c1
+                if root.is_Rational:
+                    out.add(root)
+    return sorted(out)

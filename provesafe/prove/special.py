@@ -55,11 +55,10 @@ def run(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) 
 
 # -- recursive feasibility ---------------------------------------------------------------------------
 
-def _grid(vmax: Fraction, a: Fraction, h: Fraction, N: int, lead: bool) -> list[Fraction]:
-    """Exact speeds to search [m/s]: rest, the clipping breakpoints of the horizon, cruise speeds."""
-    pts = [Fraction(0), -a * h / 2, Fraction(5), vmax]
-    if lead:
-        pts += [-a * h, -(N + 1) * a * h, -(N + 2) * a * h]
+def _grid(vmax: Fraction, a: Fraction, h: Fraction, breakpoints: list[Fraction] | None = None) -> list[Fraction]:
+    """Exact speeds to search [m/s]: rest, the clipping breakpoint of a braking slot, cruise speeds and, for the
+    leader, the *breakpoints* of the protocol's own prediction (``claims.single_lane.prediction_breakpoints``)."""
+    pts = [Fraction(0), -a * h / 2, Fraction(5), vmax, *(breakpoints or [])]
     return sorted({p for p in pts if 0 <= p <= vmax})
 
 
@@ -83,7 +82,8 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
     checked = 0
     evidence: dict[str, Any] = {"extremality_lemma": mono.summary(),
                                 "method": "exact search over rational states with the smallest feasible gap"}
-    for vv, vl in itertools.product(_grid(vmax, a, h, N, False), _grid(vmax, a, h, N, True)):
+    bps = [Fraction(int(r.p), int(r.q)) for r in C.single_lane.prediction_breakpoints(protocol, rk, interp, N, subs)]
+    for vv, vl in itertools.product(_grid(vmax, a, h), _grid(vmax, a, h, bps)):
         own = R.speed_bounds(vv, a, vc.a_max, vmax, h)
         lead = R.speed_bounds(vl, a, vc.a_max, vmax, h)
         for uu, ww in itertools.product(sorted({own.lower, own.upper}), sorted({lead.lower, lead.upper})):

@@ -32,6 +32,20 @@ def _settings(args: argparse.Namespace) -> Settings:
         raise UsageError("is given but the hunt stage does not run (only the hunt replays stored "
                          "counterexamples)", field="--known", value=args.known,
                          hint="Add hunt to --stages, or leave --known out.")
+    obligations = tuple(args.obligation or ())
+    if obligations:
+        from ..prove.obligations import SPECS
+
+        for ob in obligations:
+            if ob not in SPECS:
+                raise UsageError(f"{ob!r} is not an obligation", field="--obligation", value=ob,
+                                 hint="`provesafe list` shows the obligation ids.")
+        if len(set(obligations)) != len(obligations):
+            raise UsageError("names an obligation twice", field="--obligation", value=",".join(obligations),
+                             hint="Give each obligation once.")
+        if "prove" not in stages:
+            raise UsageError("is given but the prove stage does not run", field="--obligation",
+                             value=",".join(obligations), hint="Add prove to --stages, or leave --obligation out.")
     return Settings(
         seed=args.seed,
         hunt_examples=positive_int("--hunt-budget", args.hunt_budget, maximum=10**6),
@@ -40,6 +54,7 @@ def _settings(args: argparse.Namespace) -> Settings:
         stages=stages,
         workers=positive_int("--workers", args.workers, maximum=64),
         known_dir=_known_dir(args.known),
+        obligations=obligations,
     )
 
 
@@ -218,6 +233,8 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cells", default="24", metavar="N", help="certification cells per axis (default 24)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--stages", default=None, help=f"comma-separated subset of {','.join(STAGES)}")
+    p.add_argument("--obligation", metavar="ID", action="append", default=None,
+                   help="the prove stage decides only this obligation (repeatable; default: all)")
     p.add_argument("--scenarios", choices=("full", "short"), default="full",
                    help="Fig. 4 / Fig. 5 as in the paper (full, default: 11 IV shares x 12 vehicles x 10 s) or "
                    "shortened (short: 3 shares x 4 vehicles x 4 s)")

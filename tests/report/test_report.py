@@ -26,7 +26,10 @@ def fixture(name: str) -> str:
 
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "reports" / "lmk-paper"
-SMALL = Settings(seed=0, hunt_examples=8, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1)
+# The report machinery (folder, files, atomicity, determinism) on a prove stage of two quick obligations: seconds,
+# not minutes. The hunt stage's own determinism is tests/hunt/test_determinism.py; a whole report is -m slow.
+SMALL = Settings(seed=0, stages=("prove",), obligations=("d0.floor", "fig4.initial-condition"), workers=1)
+HUNT = Settings(seed=0, hunt_examples=8, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1)
 
 
 def test_small_report_has_every_file(tmp_path: Path) -> None:
@@ -41,9 +44,17 @@ def test_small_report_has_every_file(tmp_path: Path) -> None:
 
 
 def test_two_runs_give_the_same_verdicts(tmp_path: Path) -> None:
-    """Runs are deterministic for a seed: the same verdicts.json twice."""
+    """Runs are deterministic: the same verdicts.json twice."""
     a = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "a", settings=SMALL)
     b = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "b", settings=SMALL)
+    assert (a.out_dir / "verdicts.json").read_text() == (b.out_dir / "verdicts.json").read_text()
+
+
+@pytest.mark.slow
+def test_two_hunt_reports_give_the_same_verdicts(tmp_path: Path) -> None:
+    """Hunting reports are deterministic for a seed: the same verdicts.json twice."""
+    a = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "a", settings=HUNT)
+    b = build_report(get_protocol("lmk"), load_params("paper"), out_dir=tmp_path / "b", settings=HUNT)
     assert (a.out_dir / "verdicts.json").read_text() == (b.out_dir / "verdicts.json").read_text()
 
 
@@ -96,10 +107,25 @@ def test_fresh_report_reproduces_the_committed_verdicts(tmp_path: Path) -> None:
     assert committed["verdicts"] == fresh["verdicts"]
 
 
+def test_audit_cli_of_a_weakened_variant_exits_1(tmp_path: Path) -> None:
+    """`provesafe audit` exits 1 on a safety regression (min-gap held for lmk-repaired, fails for a variant keeping
+    d_min/2) and writes audit.json; the classification itself is tested in test_findings.py."""
+    cmd = [sys.executable, "-m", "provesafe.cli", "audit", fixture("repaired-weak-d0"), "--against", "lmk-repaired",
+           "--stages", "prove", "--obligation", "thm1.min-gap", "--interpretation", "ds.dmin=with-dmin",
+           "--workers", "1", "--out", str(tmp_path / "a")]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=600)
+    assert 1 == out.returncode, out.stderr
+    assert "Traceback" not in out.stderr
+    doc = json.loads((tmp_path / "a" / "audit.json").read_text())
+    assert doc["worse"]
+    assert any(c["id"] == "thm1.min-gap" and c["variant"] == "refuted" for c in doc["new_refutations"])
+
+
+@pytest.mark.slow
 def test_audit_of_a_broken_variant_exits_1(tmp_path: Path) -> None:
     """An audit exits 1 when the variant is refuted where the paper's protocol is not."""
     cmd = [sys.executable, "-m", "provesafe.cli", "audit", fixture("hunt-broken-weak-brake"), "--stages", "hunt",
-           "--hunt-budget", "10", "--workers", "1", "--out", str(tmp_path / "a")]
+           "--hunt-budget", "10", "--known", "none", "--workers", "1", "--out", str(tmp_path / "a")]
     out = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=600)
     assert 1 == out.returncode, out.stderr
     assert "Traceback" not in out.stderr
@@ -121,6 +147,7 @@ def test_stored_counterexamples_are_split_by_world(tmp_path: Path) -> None:
     assert not (tmp_path / "sl" / "lmk" / "collision" / "52dfe34d21bd.json").exists()
 
 
+@pytest.mark.slow
 def test_report_replays_the_stored_multi_lane_collision(tmp_path: Path) -> None:
     """With the committed folder as --known, the exactly replayed multi-lane collision is a refuted row."""
     settings = Settings(seed=0, hunt_examples=4, certify_cells=4, certify_depth=2, stages=("hunt",), workers=1,
