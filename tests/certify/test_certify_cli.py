@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from provesafe.cli import main
 
 
@@ -30,6 +32,7 @@ def test_certify_writes_and_checks(tmp_path, capsys):
     assert "refuted" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_certify_figures(tmp_path, capsys):
     """--figures writes the verdict/margin heatmap of braking-feasible and the grid summary plot."""
     out = tmp_path / "out"

@@ -69,6 +69,7 @@ def test_grid_certifies_the_paper_interior():
     assert 0.0 == float(worst.min())
 
 
+@pytest.mark.slow
 def test_repaired_d0_is_certified_across_the_diagonal_and_checks():
     """lmk-repaired's floored D0 switches branch on v = vL; the case-split sign argument certifies every cell
     there, and the exact certificate checker accepts it."""

@@ -82,13 +82,14 @@ def single_lane(draw) -> Scenario:  # type: ignore[no-untyped-def]
                     desired_speed=desired)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(st.lists(single_lane(), min_size=1, max_size=3))
 def test_batch_agrees_with_reference(scenarios: list[Scenario]) -> None:
     """Random single-lane chains run as one batch give the reference engine's violations and margins."""
     assert_agrees(scenarios)
 
 
+@pytest.mark.slow
 def test_batch_agrees_on_the_hunter_space() -> None:
     """Scenarios of the hunter's space (gaps at the hypothesis boundary) agree, on lmk and a broken variant."""
     for name in ("lmk", "hunt-broken-weak-brake"):

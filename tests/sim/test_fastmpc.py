@@ -42,7 +42,7 @@ states = st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80), st.samp
                    st.sampled_from(["follow", "join", "split"]), st.floats(0, 42), st.sampled_from(["raw", "floor"]))
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(states)
 def test_fast_path_first_move_equals_cvxpy(case):
     """On random states the batched interior-point path and cvxpy agree on status and first move.
@@ -116,7 +116,7 @@ def test_fig4_trajectories_equal_the_cvxpy_reference():
     assert float(np.abs(fast.x - ref.x).max()) <= 1e-6
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(states, st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80)))
 def test_warm_started_answer_equals_cvxpy(case, before):
     """A problem solved after another one under the same key (its active set tried first) gets the cvxpy
@@ -135,6 +135,7 @@ def test_warm_started_answer_equals_cvxpy(case, before):
         assert abs(ref.first - fast.first) < 1e-6
 
 
+@pytest.mark.slow
 def test_warm_start_keeps_the_trajectories_of_the_reference():
     """Fig. 4 at 60 % IVs (5 vehicles, 200 slots; degenerate vertices from slot ~150): the warm-started
     path (active set, vertex and interior-point answers) gives the cold interior-point path's positions

@@ -20,6 +20,7 @@ def short(tmp_path_factory):
     return scenarios.run_named("fig5", PROTOCOL, PARAMS, None, short=True, out_dir=out), out
 
 
+@pytest.mark.slow
 def test_fig5_short_changes_three_lanes_without_violations(short):
     """Vehicles 4 (-1 -> 0), 0 (1 -> 0) and the HV 2 (0 -> 1) complete their lane changes; nothing is violated."""
     res, _ = short
@@ -29,6 +30,7 @@ def test_fig5_short_changes_three_lanes_without_violations(short):
     assert [] == res.data["still_waiting"]
 
 
+@pytest.mark.slow
 def test_fig5_every_start_passes_the_monitor(short):
     """The independent re-check confirms (i)-(iv) / HV (i)-(ii) at every start, with T = v/a_min < 0."""
     res, _ = short
@@ -38,6 +40,7 @@ def test_fig5_every_start_passes_the_monitor(short):
     assert all(c["T"] < 0 for c in res.data["lane_changes"] if c["cls"] == "iv")
 
 
+@pytest.mark.slow
 def test_fig5_lanes_end_where_targeted(short):
     """At the end vehicles 0 and 4 are in lane 0 and the HV in lane 1, all at their lane centres."""
     res, _ = short
@@ -46,6 +49,7 @@ def test_fig5_lanes_end_where_targeted(short):
     assert [0.0, 3.7, 3.7, 0.0, 0.0, -3.7] == pytest.approx(list(tr.y[-1]))
 
 
+@pytest.mark.slow
 def test_run_named_returns_the_record_the_report_reads(short):
     """run_named gives a summary paragraph, the figures written, and JSON-ready data."""
     import json
