@@ -49,7 +49,7 @@ def _a(params: Params, name: str) -> Fraction:
 
 def _part(name: str, claim: Claim, role: str, replay: Replay, params: Params, cls: str = "iv",
           strict: bool = False) -> Any:
-    from .obligations import Part, _sub  # obligations imports this module (the SPECS entries)
+    from .steps import Part, _sub
     return Part(name, _sub(claim, params, cls), role, replay, strict)
 
 
@@ -113,7 +113,7 @@ def _static_obstacle(protocol: Protocol, interp: Interpretation, params: Params,
 # -- lanechange.cj ---------------------------------------------------------------------------------------------
 
 def cj_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
-    from .obligations import _step_parts
+    from .steps import _step_parts
     lproto, rk = LC.cj_protocol(protocol, interp)
     cond = _condition_holds(protocol, interp, params, "iv.i")
 
@@ -242,7 +242,7 @@ def _brake_parts(protocol: Protocol, params: Params, interp: Interpretation, rul
 
 
 def yield_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
-    from .obligations import _step_replay
+    from .steps import _step_replay
     rk = LP.YIELD_ROW
     lead = LP.yield_leader_brake(interp)
     parts = _brake_parts(protocol, params, interp, rk, "step: maximal braking keeps the yield row",

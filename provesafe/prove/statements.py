@@ -31,7 +31,7 @@ from ..vocabulary import SYM
 from . import replay as R
 from .decide import decide
 from .memo import cached
-from .obligations import Part, Spec, _gap_invariant, _gap_step_claim, _static, _step_replay, _sub
+from .steps import Part, Spec, _gap_invariant, _gap_step_claim, _static, _step_replay, _sub
 
 v, vL, W = SYM["v"], SYM["vL"], SYM["W"]
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..verdict import EngineResult, ObligationResult
+from .properties import kind_of, property_of
 
 SCHEMA = "provesafe.verdicts/1"
 
@@ -58,8 +59,6 @@ class Row:
         return (self.engine, self.id, self.reading)
 
     def to_dict(self) -> dict[str, Any]:
-        from .findings import kind_of, property_of
-
         prop = property_of(self.id)
         wit = self.extra.get("witness")
         return {"engine": self.engine, "id": self.id, "claim": self.claim, "interpretation": self.interpretation,
