@@ -88,15 +88,22 @@ def tiny_params() -> Any:
     return load_params("paper").with_(horizon=2, name="tiny")
 
 
+OUT_OF_MODEL = {"model.hv-mpc": "mpc"}
+"""The readings the small certificates are computed under (see ``tiny_certificate``)."""
+
+
 def tiny_certificate(box: dict[str, tuple[Fraction, Fraction]] | None = None,
-                     claims: tuple[str, ...] = ("prediction-sound",)) -> dict[str, Any]:
+                     claims: tuple[str, ...] = ("prediction-sound", "braking-feasible")) -> dict[str, Any]:
     """A small real certificate: claims on the single.hv row, default reading, 2 cells, depth 1, horizon 2."""
     from provesafe.catalog import get_protocol
     from provesafe.certify.certificate import certificate
     from provesafe.certify.run import certify
     from provesafe.interpretations import Interpretation
 
-    res = certify(get_protocol("lmk"), tiny_params(), Interpretation(), claims=list(claims),
+    # An HV row under MPC (5) is outside the paper's model (model.hv-mpc=mpc, an HV drives by the HV rule); it gives
+    # a certified problem (prediction-sound, the HV's leader braking with a^h_min) and a refuted one
+    # (braking-feasible at rest), which the tests need.
+    res = certify(get_protocol("lmk"), tiny_params(), Interpretation(OUT_OF_MODEL), claims=list(claims),
                   rule_keys=["single.hv"], cells=2, depth=1, crosscheck=False, keep_cells=True, box=box)
     return json.loads(json.dumps(certificate(res)))
 

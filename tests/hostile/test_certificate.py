@@ -19,8 +19,8 @@ from provesafe.params import fstr
 
 from .conftest import cli, snapshot, tiny_certificate
 
-SCOPE = {"claims": ["prediction-sound"], "rule_keys": ["single.hv"]}
-ARGS = ("--claim", "prediction-sound", "--rule", "single.hv")
+SCOPE = {"claims": ["prediction-sound", "braking-feasible"], "rule_keys": ["single.hv"]}
+ARGS = ("--claim", "prediction-sound", "--claim", "braking-feasible", "--rule", "single.hv")
 
 
 def _restate(entry: dict[str, Any]) -> None:
@@ -155,7 +155,7 @@ def test_refuted_cell_with_a_forged_point_is_invalid(small_cert):
     """A refuted cell's point must replay: a point outside the cell or a wrong margin label is INVALID."""
     cert = copy.deepcopy(small_cert)
     cell = next(c for c in _refuted_problem(cert)["cells"] if c["status"] == "refuted")
-    cell["point"] = ["41"] if cell["bounds"][0][1] != "42" else ["0"]
+    cell["point"] = [("41" if cell["bounds"][0][1] != "42" else "0"), *cell["point"][1:]]  # first coordinate moved
     _invalid(cert, "refuted, but")
     cert = copy.deepcopy(small_cert)
     cell = next(c for c in _refuted_problem(cert)["cells"] if c["status"] == "refuted")
@@ -231,7 +231,7 @@ def test_cell_removed_or_split_forged_is_invalid(small_cert):
     _invalid(cert)
     cert = copy.deepcopy(small_cert)
     entry = _refuted_problem(cert)
-    entry["cells"][0]["root"] = [len(entry["edges"][0])]
+    entry["cells"][0]["root"] = [len(entry["edges"][0]), *entry["cells"][0]["root"][1:]]
     _invalid(cert, "outside the grid")
     cert = copy.deepcopy(small_cert)
     entry = _refuted_problem(cert)
