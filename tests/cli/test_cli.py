@@ -1,4 +1,5 @@
-"""The real console script, run in a subprocess."""
+"""The command line: the real console script in a subprocess (version, a hostile variant), the rest through
+``provesafe.cli.main`` in this process (the same parser and exit codes, without an interpreter start each)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,19 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
 
 
+def here(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.CompletedProcess[str]:
+    """``provesafe ARGS`` in this process, as a CompletedProcess (argparse's exit is caught)."""
+    from provesafe.cli import main
+
+    capsys.readouterr()
+    try:
+        code = main(list(args))
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    cap = capsys.readouterr()
+    return subprocess.CompletedProcess(list(args), code, cap.out, cap.err)
+
+
 def test_version() -> None:
     """--version prints the version and exits 0."""
     out = run("--version")
@@ -27,24 +41,24 @@ def test_version() -> None:
     assert "provesafe" in out.stdout
 
 
-def test_list_shows_the_protocol_interpretations_and_params() -> None:
+def test_list_shows_the_protocol_interpretations_and_params(capsys: pytest.CaptureFixture[str]) -> None:
     """provesafe list prints lmk, its interpretations and the shipped params."""
-    out = run("list")
+    out = here(capsys, "list")
     assert 0 == out.returncode
     for needle in ("lmk", "lead.index", "d0.sign", "paper", "D1"):
         assert needle in out.stdout
 
 
-def test_list_json_is_one_object() -> None:
+def test_list_json_is_one_object(capsys: pytest.CaptureFixture[str]) -> None:
     """--format json prints one JSON object."""
-    out = run("list", "--format", "json")
+    out = here(capsys, "list", "--format", "json")
     data = json.loads(out.stdout)
     assert "lmk" == data["protocols"][0]["id"]
 
 
-def test_list_shows_obligations_and_only_real_variants() -> None:
+def test_list_shows_obligations_and_only_real_variants(capsys: pytest.CaptureFixture[str]) -> None:
     """provesafe list names every obligation with its claim, source and readings; test fixtures are not shipped."""
-    data = json.loads(run("list", "--format", "json").stdout)
+    data = json.loads(here(capsys, "list", "--format", "json").stdout)
     by_id = {o["id"]: o for o in data["obligations"]}
     assert "Theorem 1" in by_id["thm1.invariance"]["source"]
     assert "d0.sign" in by_id["thm1.invariance"]["readings"]
@@ -69,12 +83,12 @@ def test_hostile_variant_gets_exit_2_and_a_clear_message(tmp_path: Path) -> None
     assert not (tmp_path / "pwned").exists()
 
 
-def test_bad_params_get_exit_2(tmp_path: Path) -> None:
+def test_bad_params_get_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A params file with a positive a_min: exit 2 naming iv.a_min."""
     src = Path(__file__).resolve().parents[2] / "provesafe" / "data" / "params" / "paper.toml"
     bad = tmp_path / "fast.toml"
     bad.write_text(src.read_text().replace("a_min = -8", "a_min = 3.0"))
-    out = run("prove", "--params", str(bad))
+    out = here(capsys, "prove", "--params", str(bad))
     if "invalid choice" in out.stderr:
         pytest.skip("no engine command yet")
     assert 2 == out.returncode
@@ -82,15 +96,15 @@ def test_bad_params_get_exit_2(tmp_path: Path) -> None:
     assert "Traceback" not in out.stderr
 
 
-def test_unknown_command_is_a_usage_error() -> None:
+def test_unknown_command_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     """An unknown command exits 2 without a traceback."""
-    out = run("frobnicate")
+    out = here(capsys, "frobnicate")
     assert 2 == out.returncode
     assert "Traceback" not in out.stderr
 
 
-def test_bad_flag_value_is_a_usage_error() -> None:
+def test_bad_flag_value_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     """An unknown --format value exits 2."""
-    out = run("list", "--format", "yaml")
+    out = here(capsys, "list", "--format", "yaml")
     assert 2 == out.returncode
     assert "Traceback" not in out.stderr

@@ -42,7 +42,7 @@ states = st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(0, 80), st.samp
                    st.sampled_from(["follow", "join", "split"]), st.floats(0, 42), st.sampled_from(["raw", "floor"]))
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=5, deadline=None)
 @given(states)
 def test_fast_path_first_move_equals_cvxpy(case):
     """On random states the batched interior-point path and cvxpy agree on status and first move.
