@@ -1,36 +1,49 @@
-"""Benchmark: the hunter versus uniform random search, and raw simulation throughput.
+"""Benchmark: the hunter versus uniform random search on rare bugs, and raw simulation throughput.
 
-For each deliberately broken variant (provesafe/data/variants/hunt-broken-*.toml) and its property,
-the number of simulations and the seconds to the first (float) violation, for the hunter (its
-protocol-derived corner examples first, then Hypothesis with targeting, every numeric field drawn
-from a mixture: boundary-biased half of the time, uniform on its grid otherwise)
-and for uniform random search over the same scenario space (``random_search``: every dimension of
-``ScenarioSpace`` drawn uniformly -- speeds on [0, v_max], gap - distance on [0, 20 m], accelerations
-on the admissible range, slot counts on [1, max_steps] -- never the hunter's corner or boundary
-values) with the same simulator; medians over seeds (a search that found nothing within its cap counts as the cap and is
-reported as censored: the ratio is then only a bound). The two ``hunt-broken-rare-*`` variants break
-the protocol only in a narrow band of the leader's speed, so random search needs many draws there; a
-larger cap is allowed to random search for them (it runs on the batch path) and reported.
-Both searches screen batchable scenarios on the vectorised float path (``provesafe.sim.batch``) and
-the others (``optimal`` IV choice) on the reference engine; the hunter confirms by exact replay.
-Then throughput: single-lane two-vehicle scenarios of 1000 slots per second, per IV choice, on the
-reference engine (one at a time) and on the batch path (B scenarios stepped together).
-Then the multi-lane kinds (``ml-*``) hunted on the paper's protocol itself, with every reported
-violation confirmed by the exact-prefix replay (``provesafe.sim.multilane``, exact=True).
-Prints a table and writes benchmarks/results/hunt.json.
+The suite: deliberately broken variants in ``benchmarks/variants/`` (benchmark fixtures, not shipped), each
+with a bug that uniform random search finds only rarely (more than 100 draws on average: narrow speed
+bands, a late trigger, a bug that needs an HV behind or a particular HV behaviour, a bug in the leader
+prediction, multi-lane bugs during a lane change); ``SUITE`` says what makes each one rare.
 
-    PYTHONPATH=. python benchmarks/hunt.py [--seeds 3] [--cap 150] [--random-cap 300] [--rare-cap 300]
+Per variant and seed, the number of simulations to the first (float) violation of its property:
+
+* the hunter (``provesafe.hunt.hunter.hunt``: a few protocol-derived corners, Hypothesis' examples, then the
+  margin climb, ``provesafe/hunt/climb.py``), no shrinking; its hit must be confirmed by the exact replay
+  (status ``new``), else it does not count;
+* uniform random search over the same scenario space (``random_search``: every dimension of
+  ``ScenarioSpace`` drawn uniformly, never the hunter's corners, special values or constructions), with the
+  same simulator; its first hit is replayed exactly too.
+
+Both run side by side in this one process, for every variant, over the same seeds. Medians over seeds; a
+search that found nothing within its cap counts as the cap and is reported as censored (the ratio is then
+a bound). Random search's mean draws to a hit are estimated by maximum likelihood over all its runs
+(total draws / hits: censored runs included), which is the check "more than 100 draws on average".
+
+The scenario space of the single-lane variants: kinds pair, hv-follower, iv-hv, platoon-hv; the IV choices
+brake, max-feasible, min-feasible (all on the batch path: ``optimal`` needs the MPC solver, about 100x
+slower, and would make the random baseline unaffordable on a shared 2-core machine); runs of at most
+``MAX_STEPS`` slots. Multi-lane variants: their ``ml-*`` kind, the same IV choices, ``ML_MAX_STEPS`` slots.
+
+Then (optional) throughput: two-vehicle scenarios of 1000 slots per second per IV choice, on the reference
+engine and on the batch path; and the multi-lane kinds hunted on the paper's protocol itself. Prints a
+table and writes benchmarks/results/hunt.json (sections not re-measured are kept from the previous file,
+with their date).
+
+    PYTHONPATH=. python benchmarks/hunt.py [--seeds 5] [--hunter-cap 300] [--random-cap 1500] [--only NAME]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import random
 import statistics
+import subprocess
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -40,83 +53,133 @@ import numpy as np
 from provesafe import Interpretation, get_protocol, load_params
 from provesafe.hunt.hunter import hunt
 from provesafe.hunt.random_search import random_search
-from provesafe.hunt.strategies import ScenarioSpace
+from provesafe.hunt.space import ScenarioSpace
 from provesafe.sim import run
 from provesafe.sim.api import Scenario, Segment, VehicleSpec
 from provesafe.sim.batch import run_batch
 from provesafe.verdict import write_json_atomic
 
-VARIANTS = [
-    ("hunt-broken-half-quadratic", "collision"),
-    ("hunt-broken-no-quadratic", "collision"),
-    ("hunt-broken-hv-behind-ignored", "collision"),
-    ("hunt-broken-weak-brake", "collision"),
-    ("hunt-broken-optimistic-prediction", "collision"),
-    ("hunt-broken-no-dmin", "min-gap"),
-]
-RARE = [
-    ("hunt-broken-rare-speed-band", "collision"),
-    ("hunt-broken-rare-late-brake", "collision"),
-]
-MAX_STEPS = 250
-SPACE_NOTE = ("ScenarioSpace (provesafe/hunt/strategies.py): kinds pair, hv-follower, iv-hv, platoon-hv, chain; "
-              "speeds uniform on the 1/100 m/s grid of [0, v_max]; every gap = the rule distance of Theorems 1-2 "
-              "+ slack, slack uniform on the 1/1000 m grid of [0, 20 m]; front-vehicle and HV segments: 1-4 (HV 1-3) "
-              "segments, accelerations on the 1/4 m/s^2 grid of the admissible range (front IV followed by an HV: "
-              "from a^h_min), slots uniform on [1, max_steps]; IV choice uniform over brake, max-feasible, "
-              "min-feasible, optimal; steps = segments + tail, tail uniform on [0, max_steps], capped at max_steps")
+HERE = Path(__file__).resolve().parent
+VARIANTS = HERE / "variants"
+RESULTS = HERE / "results" / "hunt.json"
+SINGLE_KINDS = ("pair", "hv-follower", "iv-hv", "platoon-hv")
+IV_CHOICES = ("brake", "max-feasible", "min-feasible")
+MAX_STEPS = 200
+ML_MAX_STEPS = 200
 
 
-def _median(xs: Sequence[float | None], cap: int) -> float:
+@dataclass(frozen=True)
+class Bench:
+    """One benchmark variant: its file stem, the property its bug breaks, the space and why it is rare."""
+
+    name: str
+    property: str
+    rare: str
+    kinds: tuple[str, ...] = SINGLE_KINDS
+    interpretation: str = "default"
+
+    @property
+    def multilane(self) -> bool:
+        return any(k.startswith("ml-") for k in self.kinds)
+
+
+SUITE = [
+    Bench("rare-speed-band", "collision", "narrow band: the leader's speed within 1/2 m/s of 33.5 m/s (1 m/s of "
+          "[0, 42]) while an IV closes in"),
+    Bench("rare-late-brake", "collision", "late trigger: the loss is deep only near 24.5 m/s, so the leader must "
+          "stay there until an IV has closed in, then brake"),
+    Bench("rare-d1-band", "collision", "needs an HV behind: only an IV followed by an HV keeps D1_s; its "
+          "leader in a 1 m/s band, then braking"),
+    Bench("rare-hv-band", "collision", "needs an HV behaviour: an HV closing in on a leader that drives in a "
+          "1 m/s band (the nominal HV keeps its speed)"),
+    Bench("rare-prediction-band", "collision", "the MPC's leader prediction is wrong in a 1 m/s band; the "
+          "leader must brake hard from inside it"),
+]
+SPACE_NOTE = ("ScenarioSpace (provesafe/hunt/space.py): single-lane kinds pair, hv-follower, iv-hv, platoon-hv "
+              "(multi-lane variants: their ml-* kind); speeds uniform on the 1/100 m/s grid of [0, v_max]; every "
+              "gap = the rule distance of Theorems 1-2 (multi-lane: of the following protocol) + slack, slack "
+              "uniform on the 1/1000 m grid of [0, 20 m]; front-vehicle and HV segments: 1-4 (HV 1-3) segments, "
+              "accelerations on the 1/4 m/s^2 grid of the admissible range, slots uniform on [1, max_steps]; IV "
+              "choice uniform over brake, max-feasible, min-feasible; steps = segments + tail, capped at "
+              f"max_steps = {MAX_STEPS}")
+
+
+def _median(xs: Sequence[int | None], cap: int) -> float:
     return statistics.median([cap if x is None else x for x in xs])
 
 
-def _censored(xs: Sequence[float | None]) -> bool:
+def _censored(xs: Sequence[int | None]) -> bool:
     """The median is affected by searches that found nothing (it is then only a lower bound)."""
-    known = sorted(x for x in xs if x is not None)
-    return len(known) <= len(xs) // 2
+    return sum(1 for x in xs if x is not None) <= len(xs) // 2
 
 
-def compare(seeds: int, cap: int, random_cap: int, rare_cap: int, rare_hunter_cap: int) -> list[dict]:
+def _uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=False).stdout.strip()
+    except OSError:  # pragma: no cover - no uptime on this machine
+        return "n/a"
+
+
+def compare(bench: Bench, seeds: int, hunter_cap: int, random_cap: int) -> dict[str, Any]:
+    """Hunter and random search side by side on one benchmark variant, seeds 0 .. seeds-1."""
     params = load_params("paper")
-    rows = []
-    for name, prop in VARIANTS + RARE:
-        proto = get_protocol(name)
-        rare = (name, prop) in RARE
-        h_cap, r_cap = (rare_hunter_cap, rare_cap) if rare else (cap, random_cap)
-        h_sims, h_secs, r_sims, r_secs, h_status, r_conf = [], [], [], [], [], []
-        for seed in range(seeds):
-            res = hunt(proto, params, properties=[prop], max_examples=h_cap, seed=seed, out_dir=None,
-                       max_steps=MAX_STEPS, shrink_limit=0, write=False)
-            ph = res.properties[prop]
-            h_sims.append(ph.first_hit)
-            h_secs.append(ph.first_hit_seconds)
-            h_status.append(ph.status)
-            space = ScenarioSpace(proto, (params,), Interpretation(), max_steps=MAX_STEPS)
-            rr = random_search(space, prop, proto, max_simulations=r_cap, seed=seed, confirm=True)
-            r_sims.append(rr.first_hit)
-            r_secs.append(rr.seconds if rr.first_hit is not None else None)
-            r_conf.append(rr.confirmed)
-        row: dict[str, Any] = {
-               "variant": name, "property": prop, "rare": rare, "hunter_sims": h_sims, "random_sims": r_sims,
-               "hunter_status": h_status, "random_confirmed_exactly": r_conf,
-               "hunter_median_sims": _median(h_sims, h_cap), "random_median_sims": _median(r_sims, r_cap),
-               "hunter_median_s": statistics.median([s for s in h_secs if s is not None] or [float("nan")]),
-               "random_median_s": statistics.median([s for s in r_secs if s is not None] or [float("nan")]),
-               "cap": {"hunter": h_cap, "random": r_cap},
-               "misses": {"hunter": h_sims.count(None), "random": r_sims.count(None)},
-               "censored": {"hunter": _censored(h_sims), "random": _censored(r_sims)}}
-        row["ratio"] = row["random_median_sims"] / row["hunter_median_sims"]
-        c = row["censored"]
-        row["ratio_kind"] = ("undefined (both censored)" if c["hunter"] and c["random"] else
-                             "upper bound (hunter censored)" if c["hunter"] else
-                             "lower bound (random censored)" if c["random"] else "measured")
-        rows.append(row)
-        print(f"{name:36s} {prop:10s} hunter {row['hunter_median_sims']:6.1f} sims {row['hunter_median_s']:7.2f} s"
-              f" | random {row['random_median_sims']:6.1f} sims {row['random_median_s']:7.2f} s"
-              f" | ratio {row['ratio']:6.2f} {row['ratio_kind']} (misses h/r: {h_sims.count(None)}/"
-              f"{r_sims.count(None)}; caps {h_cap}/{r_cap})", flush=True)
-    return rows
+    proto = get_protocol(str(VARIANTS / f"{bench.name}.toml"))
+    interp = Interpretation.parse(bench.interpretation)
+    steps = ML_MAX_STEPS if bench.multilane else MAX_STEPS
+    h_sims: list[int | None] = []
+    h_status: list[str] = []
+    h_secs: list[float | None] = []
+    r_sims: list[int | None] = []
+    r_draws: list[int] = []
+    r_conf: list[bool | None] = []
+    r_secs: list[float | None] = []
+    t0 = time.perf_counter()
+    for seed in range(seeds):
+        res = hunt(proto, params, interp, properties=[bench.property], max_examples=hunter_cap, seed=seed,
+                   out_dir=None, max_steps=steps, shrink_limit=0, write=False, scenario_kinds=bench.kinds,
+                   iv_choices=IV_CHOICES)
+        ph = res.properties[bench.property]
+        confirmed = ph.status == "new"
+        h_sims.append(ph.first_hit if confirmed else None)
+        h_status.append(ph.status)
+        h_secs.append(ph.first_hit_seconds if confirmed else None)
+        space = ScenarioSpace(proto, (params,), interp, bench.kinds, max_steps=steps, iv_choices=IV_CHOICES)
+        rr = random_search(space, bench.property, proto, interp, max_simulations=random_cap, seed=seed,
+                           batch_size=512, confirm=True)
+        found = rr.first_hit is not None and rr.confirmed is not False
+        r_sims.append(rr.first_hit if found else None)
+        r_draws.append(rr.simulations)
+        r_conf.append(rr.confirmed)
+        r_secs.append(rr.seconds if found else None)
+        print(f"  {bench.name} seed {seed}: hunter {ph.first_hit} ({ph.status}) | random {rr.first_hit} "
+              f"(confirmed {rr.confirmed}) [{time.perf_counter() - t0:.0f} s]", flush=True)
+    hits = sum(1 for x in r_sims if x is not None)
+    row: dict[str, Any] = {
+        "variant": bench.name, "property": bench.property, "rare": bench.rare, "kinds": list(bench.kinds),
+        "interpretation": bench.interpretation, "max_steps": steps, "seeds": list(range(seeds)),
+        "hunter_sims": h_sims, "hunter_status": h_status, "random_sims": r_sims,
+        "random_confirmed_exactly": r_conf, "random_draws": r_draws,
+        "hunter_median_sims": _median(h_sims, hunter_cap), "random_median_sims": _median(r_sims, random_cap),
+        "random_mean_draws_mle": (sum(r_draws) / hits) if hits else None,
+        "random_mean_draws_lower_bound": sum(r_draws) if not hits else None,
+        "hunter_median_s": statistics.median([s for s in h_secs if s is not None] or [float("nan")]),
+        "random_median_s": statistics.median([s for s in r_secs if s is not None] or [float("nan")]),
+        "cap": {"hunter": hunter_cap, "random": random_cap},
+        "misses": {"hunter": h_sims.count(None), "random": r_sims.count(None)},
+        "censored": {"hunter": _censored(h_sims), "random": _censored(r_sims)},
+        "seconds": time.perf_counter() - t0}
+    row["ratio"] = row["random_median_sims"] / row["hunter_median_sims"]
+    c = row["censored"]
+    row["ratio_kind"] = ("undefined (both censored)" if c["hunter"] and c["random"] else
+                         "upper bound (hunter censored)" if c["hunter"] else
+                         "lower bound (random censored)" if c["random"] else "measured")
+    row["target_met"] = row["ratio"] >= 10 and not c["hunter"]
+    mean = row["random_mean_draws_mle"]
+    row["rare_enough"] = (mean is None and sum(r_draws) > 100) or (mean is not None and mean > 100)
+    print(f"{bench.name:24s} {bench.property:10s} hunter median {row['hunter_median_sims']:7.1f} | random median "
+          f"{row['random_median_sims']:7.1f}, mean {mean if mean is None else round(mean)} | ratio "
+          f"{row['ratio']:6.1f} {row['ratio_kind']} | target {'met' if row['target_met'] else 'MISSED'}", flush=True)
+    return row
 
 
 def _bench_scenarios(n: int, choice: str, seed: int = 0) -> list[Scenario]:
@@ -174,7 +237,7 @@ def throughput(n: int) -> dict:
 
 def multilane(max_examples: int) -> list[dict]:
     """The multi-lane kinds hunted on the paper's protocol (lmk): per kind and property, what was found
-    and whether the exact-prefix replay confirmed it (no files written)."""
+    and whether the exact replay confirmed it (no files written)."""
     params, proto = load_params("paper"), get_protocol("lmk")
     rows = []
     for kind in ("ml-hv-light", "ml-iv-change", "ml-fig5"):
@@ -192,33 +255,66 @@ def multilane(max_examples: int) -> list[dict]:
     return rows
 
 
+def _previous() -> dict[str, Any]:
+    try:
+        return json.loads(RESULTS.read_text())  # type: ignore[no-any-return]
+    except (OSError, ValueError):
+        return {}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--cap", type=int, default=150, help="simulations allowed per search")
-    ap.add_argument("--random-cap", type=int, default=300, help="random search's cap")
-    ap.add_argument("--rare-cap", type=int, default=300, help="random search's cap on the rare variants")
-    ap.add_argument("--multilane-examples", type=int, default=10, help="examples per property and ml kind")
-    ap.add_argument("--rare-hunter-cap", type=int, default=300, help="the hunter's cap on the rare variants")
-    ap.add_argument("--throughput-n", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--hunter-cap", type=int, default=300, help="the hunter's simulations per search")
+    ap.add_argument("--random-cap", type=int, default=1500, help="random search's cap (single lane)")
+    ap.add_argument("--ml-random-cap", type=int, default=300, help="random search's cap on multi-lane variants")
+    ap.add_argument("--only", action="append", default=[], help="benchmark only this variant (repeatable)")
+    ap.add_argument("--multilane-examples", type=int, default=0,
+                    help="examples per property and ml kind for the paper's protocol (0: keep the previous rows)")
+    ap.add_argument("--throughput-n", type=int, default=0, help="0: keep the previous throughput rows")
     ap.add_argument("--batch-sizes", default="1,100,300,1000")
-    ap.add_argument("--skip-compare", action="store_true")
     args = ap.parse_args()
-    rows = [] if args.skip_compare else compare(args.seeds, args.cap, args.random_cap, args.rare_cap,
-                                                args.rare_hunter_cap)
-    ml = multilane(args.multilane_examples) if args.multilane_examples > 0 else []
-    tp = throughput(args.throughput_n)
-    btp = batch_throughput([int(b) for b in args.batch_sizes.split(",")])
-    data = {"benchmark": "hunt",
-            "machine": {"cores": os.cpu_count(), "note": "2 cores, shared with another helper's runs",
-                        "python": platform.python_version(), "numpy": np.__version__,
-                        "platform": platform.platform(), "processor": platform.processor() or platform.machine()},
-            "date": time.strftime("%Y-%m-%d"), "seeds": args.seeds, "cap": args.cap, "rare_cap": args.rare_cap,
-            "rare_hunter_cap": args.rare_hunter_cap, "max_steps": MAX_STEPS,
-            "random_cap": args.random_cap, "scenario_space": SPACE_NOTE,
-            "comparison": rows, "multilane": ml, "throughput": tp, "batch_throughput": btp,
-            "targets": {"sims_ratio": ">= 10", "scenarios_per_s": ">= 300 (two vehicles, 1000 slots)"}}
-    write_json_atomic(Path(__file__).resolve().parent / "results" / "hunt.json", data)
+    prev = _previous()
+    load_before = _uptime()
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    suite = [b for b in SUITE if not args.only or b.name in args.only]
+    rows = [compare(b, args.seeds, args.hunter_cap, args.ml_random_cap if b.multilane else args.random_cap)
+            for b in suite]
+    if args.only:  # keep the rows of the variants not re-run, from the previous file
+        rows += [r for r in prev.get("comparison", []) if r.get("variant") not in args.only
+                 and any(b.name == r.get("variant") for b in SUITE)]
+        rows.sort(key=lambda r: [b.name for b in SUITE].index(r["variant"]))
+    load_after = _uptime()
+    data: dict[str, Any] = {
+        "benchmark": "hunt",
+        "machine": {"cores": os.cpu_count(), "note": "2 cores, shared with other engineers' runs",
+                    "load_before": load_before, "load_after": load_after,
+                    "python": platform.python_version(), "numpy": np.__version__,
+                    "platform": platform.platform(), "processor": platform.processor() or platform.machine()},
+        "date": time.strftime("%Y-%m-%d"), "started": started, "seeds": args.seeds,
+        "hunter_cap": args.hunter_cap, "random_cap": args.random_cap, "ml_random_cap": args.ml_random_cap,
+        "max_steps": MAX_STEPS, "ml_max_steps": ML_MAX_STEPS, "iv_choices": list(IV_CHOICES),
+        "scenario_space": SPACE_NOTE, "comparison": rows,
+        "targets": {"sims_ratio": ">= 10 on at least 6 of 8 rare variants",
+                    "rare": "random search > 100 draws on average",
+                    "scenarios_per_s": ">= 300 (two vehicles, 1000 slots)"}}
+    met = sum(1 for r in rows if r["target_met"])
+    data["summary"] = {"variants": len(rows), "target_met": met,
+                       "rare_enough": sum(1 for r in rows if r["rare_enough"])}
+    print(f"target >= 10x met on {met} of {len(rows)} variants; load before: {load_before}; after: {load_after}")
+    if args.multilane_examples > 0:
+        data["multilane"] = multilane(args.multilane_examples)
+    else:
+        data["multilane"] = prev.get("multilane", [])
+        data["multilane_measured"] = prev.get("multilane_measured", prev.get("date"))
+    if args.throughput_n > 0:
+        data["throughput"] = throughput(args.throughput_n)
+        data["batch_throughput"] = batch_throughput([int(b) for b in args.batch_sizes.split(",")])
+    else:
+        data["throughput"] = prev.get("throughput", {})
+        data["batch_throughput"] = prev.get("batch_throughput", {})
+        data["throughput_measured"] = prev.get("throughput_measured", prev.get("date"))
+    write_json_atomic(RESULTS, data)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from fractions import Fraction
 from typing import Any
 
 from .choosers import ScriptedChooser
+from .genome import Gene, RecordingChooser
 from .space import ScenarioSpace
 from .terms import Case, SpaceTerms
 
@@ -52,15 +53,24 @@ def corner_scripts(space: SpaceTerms) -> list[dict[str, Any]]:
     return out
 
 
-def corner_cases(space: ScenarioSpace) -> list[Case]:
-    """``corner_scripts`` drawn into cases, the ones exercising the most rows of the protocol's rule table
-    first (a stable sort: the order of the scripts among equals). Cached in the space: the same list for
-    every property."""
+def corner_draws(space: ScenarioSpace) -> list[tuple[tuple[Gene, ...], Case]]:
+    """``corner_scripts`` drawn into cases, each with its genome (``genome.Gene``), the ones exercising the
+    most rows of the protocol's rule table first (a stable sort: the order of the scripts among equals).
+    Cached in the space: the same list for every property."""
     hit = space._values.get("corner cases")
     if hit is None:
-        cases = [space.draw(ScriptedChooser(sc)) for sc in corner_scripts(space)]
-        hit = space._values["corner cases"] = sorted(cases, key=lambda c: -len(rows_used(space, c)))
+        draws = []
+        for sc in corner_scripts(space):
+            rec = RecordingChooser(ScriptedChooser(sc))
+            case = space.draw(rec)
+            draws.append((tuple(rec.genes), case))
+        hit = space._values["corner cases"] = sorted(draws, key=lambda gc: -len(rows_used(space, gc[1])))
     return hit  # type: ignore[no-any-return]
+
+
+def corner_cases(space: ScenarioSpace) -> list[Case]:
+    """The corner cases in the order they are screened (``corner_draws`` without the genomes)."""
+    return [c for _, c in corner_draws(space)]
 
 
 def rows_used(space: SpaceTerms, case: Case) -> set[str]:

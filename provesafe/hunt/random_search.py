@@ -24,7 +24,7 @@ from ..errors import ProvesafeError
 from ..interpretations import Interpretation
 from ..protocol import Protocol
 from .choosers import RandomChooser
-from .hunter import Evaluation, evaluate_many, evaluate_reference
+from .evaluation import Evaluation, evaluate_many, evaluate_reference
 from .space import ScenarioSpace
 from .terms import Case
 

@@ -16,6 +16,17 @@ from ..interpretations import Interpretation
 from ..params import Params
 from ..sim.api import Trace
 
+GAP_PROPERTIES = ("collision", "min-gap")
+"""Properties whose score is a gap; their climbing margin counts only pairs that closed in."""
+
+
+def _thresholds(params: Params, interp: Interpretation) -> tuple[float, float]:
+    """The collision and min-gap thresholds [m] of the scores (``safe`` reading; d_min)."""
+    threshold = 0.0
+    if interp.get("safe") == "length" and params.vehicle_length is not None:
+        threshold = float(params.vehicle_length)
+    return threshold, float(params.d_min)
+
 
 def _array(a: Any) -> np.ndarray:
     arr = np.asarray(a)
@@ -53,9 +64,7 @@ def _nanmin(a: np.ndarray) -> float:
 def property_scores(trace: Trace, params: Params, interp: Interpretation) -> dict[str, float]:
     """Signed margin [m] per property (smaller is closer to a violation; <= 0 when violated)."""
     gaps = pair_gaps(trace)
-    threshold = 0.0
-    if interp.get("safe") == "length" and params.vehicle_length is not None:
-        threshold = float(params.vehicle_length)
+    threshold, _ = _thresholds(params, interp)
     scores = {"collision": _nanmin(gaps) - threshold, "min-gap": _nanmin(gaps) - float(params.d_min)}
     inv: float = math.inf
     iv_m: float = math.inf
@@ -112,15 +121,35 @@ def guides(trace: Trace, params: Params, interp: Interpretation) -> dict[str, fl
     scores = property_scores(trace, params, interp)
     gaps = pair_gaps(trace)
     out = {k: -v for k, v in scores.items() if math.isfinite(v)}
-    threshold = 0.0
-    if interp.get("safe") == "length" and params.vehicle_length is not None:
-        threshold = float(params.vehicle_length)
-    for prop, thr in (("collision", threshold), ("min-gap", float(params.d_min))):
+    for prop, thr in zip(GAP_PROPERTIES, _thresholds(params, interp), strict=True):
         rel = _relative_loss(gaps, thr)
         if math.isfinite(rel):
             out[prop] = 1.0 - rel
         if violated(trace, prop):
             out[prop] = max(out.get(prop, 1.0), 1.0) + 1.0
+    return out
+
+
+def _closing(smallest: list[tuple[float, float]], threshold: float) -> float:
+    """min over pairs whose gap fell below its start of (smallest gap - threshold) [m]; +inf if none fell."""
+    closed = [g_min - threshold for g_min, g0 in smallest if math.isfinite(g_min) and g_min < g0]
+    return min(closed) if closed else math.inf
+
+
+def climb_margins(trace: Trace, params: Params, interp: Interpretation) -> dict[str, float]:
+    """What the margin climb (``climb``) minimises per property [m]: the score, except for collision and
+    min-gap, where only pairs whose gap fell below its initial value count (a pair that starts close and
+    opens is no progress towards a collision; without this the climb is drawn to tiny initial gaps)."""
+    out = property_scores(trace, params, interp)
+    gaps = pair_gaps(trace)
+    pairs = []
+    for i in range(gaps.shape[1]):
+        col = gaps[:, i]
+        finite = col[np.isfinite(col)]
+        if finite.size and np.isfinite(col[0]):
+            pairs.append((float(finite.min()), float(col[0])))
+    for prop, thr in zip(GAP_PROPERTIES, _thresholds(params, interp), strict=True):
+        out[prop] = min(out[prop], 0.0) if violated(trace, prop) else _closing(pairs, thr)
     return out
 
 
@@ -134,9 +163,7 @@ def batch_scores(outcome: Any, params: Params, interp: Interpretation) -> dict[s
     """``property_scores`` of a ``sim.batch.BatchOutcome`` (the batch path keeps no trace; it keeps the
     minima the scores are made of: per-pair smallest gap, per-class smallest invariant margin, the
     monitors' smallest margin per property and the violated properties)."""
-    threshold = 0.0
-    if interp.get("safe") == "length" and params.vehicle_length is not None:
-        threshold = float(params.vehicle_length)
+    threshold, _ = _thresholds(params, interp)
     gaps = [g for g in outcome.min_gap if g is not None and math.isfinite(g)]
     smallest = min(gaps) if gaps else math.inf
     iv_m, hv_m = outcome.class_margin.get("iv", math.inf), outcome.class_margin.get("hv", math.inf)
@@ -153,10 +180,7 @@ def batch_guides(outcome: Any, params: Params, interp: Interpretation) -> dict[s
     """``guides`` of a ``sim.batch.BatchOutcome`` (see ``batch_scores``)."""
     scores = batch_scores(outcome, params, interp)
     out = {k: -v for k, v in scores.items() if math.isfinite(v)}
-    threshold = 0.0
-    if interp.get("safe") == "length" and params.vehicle_length is not None:
-        threshold = float(params.vehicle_length)
-    for prop, thr in (("collision", threshold), ("min-gap", float(params.d_min))):
+    for prop, thr in zip(GAP_PROPERTIES, _thresholds(params, interp), strict=True):
         rel = math.inf
         for g_min, g0 in zip(outcome.min_gap, outcome.gap0, strict=True):
             if g_min is None or g0 is None or not math.isfinite(g0) or not g0 - thr > 0:
@@ -166,4 +190,14 @@ def batch_guides(outcome: Any, params: Params, interp: Interpretation) -> dict[s
             out[prop] = 1.0 - rel
         if outcome.violated(prop):
             out[prop] = max(out.get(prop, 1.0), 1.0) + 1.0
+    return out
+
+
+def batch_climb_margins(outcome: Any, params: Params, interp: Interpretation) -> dict[str, float]:
+    """``climb_margins`` of a ``sim.batch.BatchOutcome`` (per pair: its smallest and initial gap)."""
+    out = batch_scores(outcome, params, interp)
+    pairs = [(g_min, g0) for g_min, g0 in zip(outcome.min_gap, outcome.gap0, strict=True)
+             if g_min is not None and g0 is not None and math.isfinite(g0)]
+    for prop, thr in zip(GAP_PROPERTIES, _thresholds(params, interp), strict=True):
+        out[prop] = min(out[prop], 0.0) if outcome.violated(prop) else _closing(pairs, thr)
     return out

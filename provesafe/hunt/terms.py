@@ -99,6 +99,11 @@ class SpaceTerms:
         if unknown:
             raise UnknownName(f"{unknown[0]!r} is not a scenario kind", field="scenario_kinds", value=unknown[0],
                               hint=did_you_mean(unknown[0], list(KINDS)))
+        bad = [c for c in self.iv_choices if c not in IV_CHOICES]
+        if bad or not self.iv_choices:
+            name = bad[0] if bad else ""
+            raise UnknownName(f"{name!r} is not an IV choice", field="iv_choices", value=name,
+                              hint=did_you_mean(name, list(IV_CHOICES)))
 
     # -- value sets (exact) -----------------------------------------------------------------------
     def speeds(self, p: Params) -> list[Fraction]:

@@ -7,7 +7,7 @@ import random
 from pathlib import Path
 
 from provesafe import Interpretation, get_protocol, load_params
-from provesafe.hunt.hunter import batchable, evaluate_many, evaluate_reference
+from provesafe.hunt.evaluation import batchable, evaluate_many, evaluate_reference
 from provesafe.hunt.random_search import random_search
 from provesafe.hunt.strategies import RandomChooser, ScenarioSpace
 

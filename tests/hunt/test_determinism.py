@@ -39,7 +39,7 @@ def test_hunt_ignores_hypothesis_local_constants() -> None:
     (otherwise a seeded hunt depends on where provesafe is installed)."""
     from hypothesis.internal.conjecture import providers
 
-    from provesafe.hunt.hunter import _no_local_constants
+    from provesafe.hunt.generate import _no_local_constants
 
     original = providers._get_local_constants
     with _no_local_constants():

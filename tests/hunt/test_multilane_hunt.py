@@ -55,7 +55,7 @@ def test_no_violation_when_the_exact_replay_shows_none() -> None:
 
 def test_float_only_failure_is_not_written(tmp_path: Path) -> None:
     """A failing float case that the exact replay does not confirm is reported float-only, no file."""
-    from provesafe.hunt.hunter import PropertyHunt
+    from provesafe.hunt.outcome import PropertyHunt
 
     sc = Scenario("ml", (VehicleSpec("iv", F(0), F(10), 0, 1, 0),), 30, iv_choice="brake")
     ph = PropertyHunt("collision")

@@ -97,7 +97,7 @@ def _hunter_draws(n: int, draw: object) -> list:
     from hypothesis import seed as hseed
     from hypothesis import strategies as st
 
-    from provesafe.hunt.hunter import _no_local_constants
+    from provesafe.hunt.generate import _no_local_constants
 
     out: list = []
 
