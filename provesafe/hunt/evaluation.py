@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 from ..interpretations import Interpretation
+from ..params import Params
 from ..protocol import Protocol
 from ..sim.api import Segment, Trace
 from .score import batch_climb_margins, batch_guides, batch_scores, climb_margins, guides, property_scores
@@ -98,10 +99,10 @@ def evaluate_many(cases: Sequence[Case], protocol: Protocol, interp: Interpretat
     out: list[Evaluation | None] = [None] * len(cases)
     if not batch:
         return out
-    by_params: dict[int, list[int]] = {}
+    by_params: dict[Params, list[int]] = {}  # by content (frozen dataclass), not identity
     for k, case in enumerate(cases):
         if batchable(case):
-            by_params.setdefault(id(case.params), []).append(k)
+            by_params.setdefault(case.params, []).append(k)
     for idx in by_params.values():
         p = cases[idx[0]].params
         res = run_batch([cases[k].scenario for k in idx], protocol, p, interp)

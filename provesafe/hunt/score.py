@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..claims import safety
 from ..interpretations import Interpretation
 from ..params import Params
 from ..sim.api import Trace
@@ -21,11 +22,10 @@ GAP_PROPERTIES = ("collision", "min-gap")
 
 
 def _thresholds(params: Params, interp: Interpretation) -> tuple[float, float]:
-    """The collision and min-gap thresholds [m] of the scores (``safe`` reading; d_min)."""
-    threshold = 0.0
-    if interp.get("safe") == "length" and params.vehicle_length is not None:
-        threshold = float(params.vehicle_length)
-    return threshold, float(params.d_min)
+    """The collision and min-gap thresholds [m] of the scores: those of ``claims.safety`` (the collision
+    predicate per the ``safe`` reading, the min-gap one d_min). A score is a margin gap - threshold; whether
+    the threshold itself is unsafe (strictness) is the monitors' business, the scores only steer."""
+    return float(safety.collision(interp, params).threshold), float(safety.min_gap(params).threshold)
 
 
 def _array(a: Any) -> np.ndarray:
@@ -64,8 +64,8 @@ def _nanmin(a: np.ndarray) -> float:
 def property_scores(trace: Trace, params: Params, interp: Interpretation) -> dict[str, float]:
     """Signed margin [m] per property (smaller is closer to a violation; <= 0 when violated)."""
     gaps = pair_gaps(trace)
-    threshold, _ = _thresholds(params, interp)
-    scores = {"collision": _nanmin(gaps) - threshold, "min-gap": _nanmin(gaps) - float(params.d_min)}
+    threshold, gap_min = _thresholds(params, interp)
+    scores = {"collision": _nanmin(gaps) - threshold, "min-gap": _nanmin(gaps) - gap_min}
     inv: float = math.inf
     iv_m: float = math.inf
     hv_m: float = math.inf
@@ -163,11 +163,11 @@ def batch_scores(outcome: Any, params: Params, interp: Interpretation) -> dict[s
     """``property_scores`` of a ``sim.batch.BatchOutcome`` (the batch path keeps no trace; it keeps the
     minima the scores are made of: per-pair smallest gap, per-class smallest invariant margin, the
     monitors' smallest margin per property and the violated properties)."""
-    threshold, _ = _thresholds(params, interp)
+    threshold, gap_min = _thresholds(params, interp)
     gaps = [g for g in outcome.min_gap if g is not None and math.isfinite(g)]
     smallest = min(gaps) if gaps else math.inf
     iv_m, hv_m = outcome.class_margin.get("iv", math.inf), outcome.class_margin.get("hv", math.inf)
-    scores = {"collision": smallest - threshold, "min-gap": smallest - float(params.d_min),
+    scores = {"collision": smallest - threshold, "min-gap": smallest - gap_min,
               "invariant": min(iv_m, hv_m), "mpc-infeasible": iv_m, "hv-rule": hv_m, "lane-change": math.inf}
     for prop, rec in outcome.min_margin.items():
         scores[prop] = float(rec.margin)

@@ -16,7 +16,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..claims import initial_distance
+from ..claims import initial_distance, safety
 from ..compile import exact_function, to_fraction
 from ..errors import UnknownName, did_you_mean
 from ..interpretations import Interpretation
@@ -133,10 +133,9 @@ class SpaceTerms:
         return out
 
     def collision_threshold(self, p: Params) -> Fraction:
-        """The gap [m] at or below which two vehicles touch under the ``safe`` reading."""
-        if self.interp.get("safe") == "length" and p.vehicle_length is not None:
-            return p.vehicle_length
-        return Fraction(0)
+        """The collision threshold [m] of the ``safe`` reading (``claims.safety.collision``): the gap at
+        (or, for ``min-gap``, below) which the collision property is violated."""
+        return safety.collision(self.interp, p).threshold
 
     # -- rule table -------------------------------------------------------------------------------
     def rule_key(self, classes: Sequence[str], i: int, platoons: Sequence[str | None]) -> str:
@@ -154,7 +153,7 @@ class SpaceTerms:
 
     def hypothesis_gap(self, p: Params, key: str, cls: str, v: Fraction, vL: Fraction, vF: Fraction) -> Fraction:
         """The distance [m] the rule *key* asks for (Theorem 1/2 initial condition), exact."""
-        ck = (key, cls, id(p))
+        ck = (key, cls, p)  # by content: Params is a frozen dataclass
         fn = self._values.get(ck)
         if fn is None:
             fn = self._values[ck] = _rule_evaluator(self.protocol, key, self.interp, p, cls)

@@ -5,7 +5,6 @@ is a function of the drawn case (the search sees only margins, as with the real 
 from __future__ import annotations
 
 import random
-import statistics
 from fractions import Fraction
 from typing import Any
 
@@ -68,17 +67,27 @@ def _random(seed: int, budget: int) -> int | None:
     return None
 
 
-def test_climb_finds_a_narrow_band_far_sooner_than_uniform_draws(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Median over 5 seeds: from 16 uniform seeds, the climb needs at least 3x fewer screenings than uniform
-    draws need in all (measured: 37 against 141)."""
+def test_climb_assembles_the_narrow_band_within_its_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    """From 16 uniform seeds the climb reaches the 1/4 m/s band (with the IV choice it needs) within 300
+    screenings for each of three fixed seeds, and the case it returns is a violating one: its margin is
+    <= 0, its IV choice is max-feasible, its kind is not the trap. (How much sooner than uniform draws is a
+    measurement: benchmarks/hunt.py.)"""
     monkeypatch.setattr(climb_module, "evaluate", synthetic)
-    budget = 400
-    climbs = [_climb(s, budget) for s in range(5)]
-    draws = [_random(s, 3000) for s in range(5)]
-    assert sum(c is not None for c in climbs) >= 4, climbs
-    c_med = statistics.median(budget if c is None else c for c in climbs)
-    r_med = statistics.median(3000 if d is None else d for d in draws)
-    assert r_med >= 3 * c_med, (climbs, draws)
+    for seed in range(3):
+        out = PropertyHunt("collision")
+        res = climb(SPACE, "collision", PROTO, Interpretation(), out, _seeds(16, seed), 300, seed)
+        assert res.hit is not None, (seed, out.simulations)
+        assert out.simulations <= 300
+        hit = res.hit
+        assert hit.margin <= 0 and hit.ev.violates("collision")
+        assert hit.case.scenario.iv_choice == "max-feasible" and hit.case.kind != "iv-hv"
+        assert synthetic(hit.case).violates("collision")  # the returned case itself, re-screened
+
+
+def test_uniform_draws_of_the_band_are_rare() -> None:
+    """The synthetic bug is rare for uniform draws (the premise of the test above): none of the first 50
+    draws of seed 0 hits it."""
+    assert _random(0, 50) is None
 
 
 def test_climb_is_deterministic(monkeypatch: pytest.MonkeyPatch) -> None:
