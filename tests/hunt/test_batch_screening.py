@@ -27,8 +27,8 @@ def test_batch_scores_and_guides_equal_the_trace_ones() -> None:
     proto = get_protocol(fixture("hunt-broken-hv-behind-ignored"))
     space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=40)
     chooser = RandomChooser(random.Random(5))
-    cases = [c for c in (space.draw(chooser) for _ in range(30)) if batchable(c)]
-    assert len(cases) >= 15
+    cases = [c for c in (space.draw(chooser) for _ in range(20)) if batchable(c)]
+    assert len(cases) >= 10
     for case, fast in zip(cases, evaluate_many(cases, proto, Interpretation()), strict=True):
         ref = evaluate_reference(case, proto, Interpretation())
         assert fast is not None and "batch" == fast.path

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2] / "counterexamples"
 def _one_file() -> Path:
     files = sorted(ROOT.rglob("*.json"))
     assert files
-    return files[0]
+    return min(files, key=lambda f: (json.loads(f.read_text())["scenario"]["steps"], f.name))  # the quickest replay
 
 
 def test_replay_reproducing_file_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -24,6 +24,19 @@ def _expected() -> list[str]:
 
 
 FILES = [p.relative_to(ROOT).as_posix() for p in iter_files(ROOT)] if ROOT.is_dir() else []
+QUICK = {"lmk/invariant/e08d86d44d56.json", "lmk/mpc-infeasible/f5ef85e34b8a.json", "lmk/min-gap/81ad3b9924f6.json",
+         "lmk/mpc-infeasible/f1c2eb1f673b.json"}
+"""Files the default suite replays (a few seconds each at most); the others are replayed in the slow suite
+(``-m slow``: 5-30 s each, exact rational replays of 250-381 slots)."""
+
+
+def _param(name: str) -> object:
+    return name if name in QUICK else pytest.param(name, marks=pytest.mark.slow)
+
+
+def test_quick_replays_are_committed() -> None:
+    """Every file the default suite replays exists (a renamed one would silently drop out of it)."""
+    assert QUICK <= set(FILES)
 
 
 def test_manifest_matches_directory() -> None:
@@ -32,7 +45,7 @@ def test_manifest_matches_directory() -> None:
     assert sorted(_expected()) == sorted(FILES)
 
 
-@pytest.mark.parametrize("name", FILES)
+@pytest.mark.parametrize("name", [_param(n) for n in FILES])
 def test_counterexample_reproduces(name: str) -> None:
     """The exact replay shows the recorded violation at the recorded step, vehicle and margin."""
     cx = load_counterexample(ROOT / name)

@@ -21,12 +21,15 @@ def fixture(name: str) -> str:
 PAPER = load_params("paper")
 BUDGET = {"max_examples": 60, "shrink_limit": 25, "max_steps": 250, "out_dir": None, "seed": 0}
 
-BROKEN = [
-    ("hunt-broken-half-quadratic", "collision"),
+SOLVER_FREE = ("brake", "max-feasible", "min-feasible")
+"""The IV choices of the default-suite hunts (``optimal`` solves an MPC per slot, about 100x slower)."""
+SLOW = pytest.mark.slow
+BROKEN = [  # the default suite keeps the variants other hunt tests compile anyway (test_cli, test_batch_screening)
+    pytest.param("hunt-broken-half-quadratic", "collision", marks=SLOW),
     ("hunt-broken-no-quadratic", "collision"),
     ("hunt-broken-hv-behind-ignored", "collision"),
-    ("hunt-broken-weak-brake", "collision"),
-    ("hunt-broken-optimistic-prediction", "collision"),
+    pytest.param("hunt-broken-weak-brake", "collision", marks=SLOW),
+    pytest.param("hunt-broken-optimistic-prediction", "collision", marks=SLOW),
     ("hunt-broken-no-dmin", "min-gap"),
 ]
 
@@ -42,9 +45,10 @@ def test_broken_variant_is_falsified(variant: str, prop: str) -> None:
 
 
 def test_conservative_variant_is_not_falsified() -> None:
-    """The over-conservative brick-wall variant shows no collision within 30 examples."""
+    """The over-conservative brick-wall variant shows no collision within 30 examples (solver-free IV choices;
+    the slow test below adds ``optimal`` and every property)."""
     result = hunt(get_protocol(fixture("hunt-conservative-brickwall")), PAPER, properties=["collision"],
-                  **{**BUDGET, "max_examples": 30})
+                  **{**BUDGET, "max_examples": 30}, iv_choices=SOLVER_FREE)
     assert "none" == result.properties["collision"].status, result.text()
     assert 30 == result.properties["collision"].examples
 

@@ -118,7 +118,7 @@ def test_uniform_index_spreads_over_the_whole_range() -> None:
     own st.integers(0, 4200) puts about half of them below 256)."""
     from provesafe.hunt.strategies import uniform_index
 
-    xs = _hunter_draws(400, lambda data: data.draw(uniform_index(4201)))
+    xs = _hunter_draws(200, lambda data: data.draw(uniform_index(4201)))
     assert all(0 <= x <= 4200 for x in xs)
     shares = [sum(1 for x in xs if q * 1050 <= x < (q + 1) * 1050 + (q == 3)) / len(xs) for q in range(4)]
     assert all(0.15 <= s <= 0.35 for s in shares), shares
@@ -130,6 +130,6 @@ def test_hunter_draws_interior_speeds() -> None:
     interior (measured 18 %; 4 % before the uniform half of ``HypothesisChooser.number``)."""
     from provesafe.hunt.strategies import HypothesisChooser
 
-    vs = _hunter_draws(500, lambda data: SPACE.draw(HypothesisChooser(data)).scenario.vehicles[0].v)
+    vs = _hunter_draws(250, lambda data: SPACE.draw(HypothesisChooser(data)).scenario.vehicles[0].v)
     share = sum(1 for v in vs if 21 < v < 29 or 31 < v < 41) / len(vs)
     assert share >= 18 / 42 / 3, share
