@@ -94,6 +94,14 @@ SUITE = [
           "1 m/s band (the nominal HV keeps its speed)"),
     Bench("rare-prediction-band", "collision", "the MPC's leader prediction is wrong in a 1 m/s band; the "
           "leader must brake hard from inside it"),
+    Bench("rare-slow-leader", "collision", "crawling band: the leader within 1/2 m/s of 3 m/s (the low end of "
+          "[0, 42]) and held there while a faster IV closes in"),
+    Bench("ml-hv-cut-in", "collision", "multi-lane, during an HV's lane change: condition (i) waived only while "
+          "the HV drives within 1 m/s of 23 m/s; the vehicle ahead in the target lane must then brake",
+          kinds=("ml-hv-light",)),
+    Bench("ml-iv-cut-in", "collision", "multi-lane, during an IV's lane change: condition (i) waived only while "
+          "the IV ahead in the target lane drives within 1 m/s of 19 m/s; it must then brake, the changer faster",
+          kinds=("ml-iv-change",)),
 ]
 SPACE_NOTE = ("ScenarioSpace (provesafe/hunt/space.py): single-lane kinds pair, hv-follower, iv-hv, platoon-hv "
               "(multi-lane variants: their ml-* kind); speeds uniform on the 1/100 m/s grid of [0, v_max]; every "
@@ -134,7 +142,10 @@ def compare(bench: Bench, seeds: int, hunter_cap: int, random_cap: int) -> dict[
     r_conf: list[bool | None] = []
     r_secs: list[float | None] = []
     t0 = time.perf_counter()
+    h_cpu: list[float] = []
+    r_cpu: list[float] = []
     for seed in range(seeds):
+        c0 = time.process_time()
         res = hunt(proto, params, interp, properties=[bench.property], max_examples=hunter_cap, seed=seed,
                    out_dir=None, max_steps=steps, shrink_limit=0, write=False, scenario_kinds=bench.kinds,
                    iv_choices=IV_CHOICES)
@@ -143,6 +154,8 @@ def compare(bench: Bench, seeds: int, hunter_cap: int, random_cap: int) -> dict[
         h_sims.append(ph.first_hit if confirmed else None)
         h_status.append(ph.status)
         h_secs.append(ph.first_hit_seconds if confirmed else None)
+        c1 = time.process_time()
+        h_cpu.append(c1 - c0)
         space = ScenarioSpace(proto, (params,), interp, bench.kinds, max_steps=steps, iv_choices=IV_CHOICES)
         rr = random_search(space, bench.property, proto, interp, max_simulations=random_cap, seed=seed,
                            batch_size=512, confirm=True)
@@ -151,8 +164,10 @@ def compare(bench: Bench, seeds: int, hunter_cap: int, random_cap: int) -> dict[
         r_draws.append(rr.simulations)
         r_conf.append(rr.confirmed)
         r_secs.append(rr.seconds if found else None)
-        print(f"  {bench.name} seed {seed}: hunter {ph.first_hit} ({ph.status}) | random {rr.first_hit} "
-              f"(confirmed {rr.confirmed}) [{time.perf_counter() - t0:.0f} s]", flush=True)
+        r_cpu.append(time.process_time() - c1)
+        print(f"  {bench.name} seed {seed}: hunter {ph.first_hit} ({ph.status}, {h_cpu[-1]:.0f} cpu s) | random "
+              f"{rr.first_hit} (confirmed {rr.confirmed}, {r_cpu[-1]:.0f} cpu s) [{time.perf_counter() - t0:.0f} s "
+              "wall]", flush=True)
     hits = sum(1 for x in r_sims if x is not None)
     row: dict[str, Any] = {
         "variant": bench.name, "property": bench.property, "rare": bench.rare, "kinds": list(bench.kinds),
@@ -167,7 +182,7 @@ def compare(bench: Bench, seeds: int, hunter_cap: int, random_cap: int) -> dict[
         "cap": {"hunter": hunter_cap, "random": random_cap},
         "misses": {"hunter": h_sims.count(None), "random": r_sims.count(None)},
         "censored": {"hunter": _censored(h_sims), "random": _censored(r_sims)},
-        "seconds": time.perf_counter() - t0}
+        "seconds": time.perf_counter() - t0, "hunter_cpu_s": h_cpu, "random_cpu_s": r_cpu}
     row["ratio"] = row["random_median_sims"] / row["hunter_median_sims"]
     c = row["censored"]
     row["ratio_kind"] = ("undefined (both censored)" if c["hunter"] and c["random"] else
@@ -273,13 +288,22 @@ def main() -> None:
                     help="examples per property and ml kind for the paper's protocol (0: keep the previous rows)")
     ap.add_argument("--throughput-n", type=int, default=0, help="0: keep the previous throughput rows")
     ap.add_argument("--batch-sizes", default="1,100,300,1000")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="the JSON file to write (rewritten after each variant)")
     args = ap.parse_args()
     prev = _previous()
     load_before = _uptime()
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     suite = [b for b in SUITE if not args.only or b.name in args.only]
-    rows = [compare(b, args.seeds, args.hunter_cap, args.ml_random_cap if b.multilane else args.random_cap)
-            for b in suite]
+    rows: list[dict[str, Any]] = []
+    for b in suite:  # the file is rewritten after each variant, so that a stopped run keeps what it measured
+        rows.append(compare(b, args.seeds, args.hunter_cap, args.ml_random_cap if b.multilane else args.random_cap))
+        _write(args, prev, rows, load_before, started, final=False)
+    _write(args, prev, rows, load_before, started, final=True)
+
+
+def _write(args: argparse.Namespace, prev: dict[str, Any], measured: list[dict[str, Any]], load_before: str,
+           started: str, *, final: bool) -> None:
+    rows = list(measured)
     if args.only:  # keep the rows of the variants not re-run, from the previous file
         rows += [r for r in prev.get("comparison", []) if r.get("variant") not in args.only
                  and any(b.name == r.get("variant") for b in SUITE)]
@@ -301,6 +325,10 @@ def main() -> None:
     met = sum(1 for r in rows if r["target_met"])
     data["summary"] = {"variants": len(rows), "target_met": met,
                        "rare_enough": sum(1 for r in rows if r["rare_enough"])}
+    if not final:
+        data["complete"] = False
+        write_json_atomic(args.out, data)
+        return
     print(f"target >= 10x met on {met} of {len(rows)} variants; load before: {load_before}; after: {load_after}")
     if args.multilane_examples > 0:
         data["multilane"] = multilane(args.multilane_examples)
@@ -314,7 +342,7 @@ def main() -> None:
         data["throughput"] = prev.get("throughput", {})
         data["batch_throughput"] = prev.get("batch_throughput", {})
         data["throughput_measured"] = prev.get("throughput_measured", prev.get("date"))
-    write_json_atomic(RESULTS, data)
+    write_json_atomic(args.out, data)
 
 
 if __name__ == "__main__":
