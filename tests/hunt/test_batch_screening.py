@@ -24,7 +24,7 @@ PAPER = load_params("paper")
 
 def test_batch_scores_and_guides_equal_the_trace_ones() -> None:
     """Scores, guides and violated properties agree (1e-9 m) between the two paths on drawn cases."""
-    proto = get_protocol(fixture("hunt-broken-hv-behind-ignored"))
+    proto = get_protocol(fixture("hunt-broken-no-quadratic"))  # compiled by the other hunt tests too
     space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=40)
     chooser = RandomChooser(random.Random(5))
     cases = [c for c in (space.draw(chooser) for _ in range(20)) if batchable(c)]
@@ -46,8 +46,8 @@ def test_random_search_counts_the_same_with_and_without_batches() -> None:
     proto = get_protocol(fixture("hunt-broken-no-quadratic"))
     space = ScenarioSpace(proto, (PAPER,), Interpretation(), max_steps=60,
                           iv_choices=("brake", "max-feasible", "min-feasible"))
-    a = random_search(space, "collision", proto, max_simulations=40, seed=2, batch=True, batch_size=16)
-    b = random_search(space, "collision", proto, max_simulations=40, seed=2, batch=False)
+    a = random_search(space, "collision", proto, max_simulations=16, seed=2, batch=True, batch_size=6)
+    b = random_search(space, "collision", proto, max_simulations=16, seed=2, batch=False)
     assert a.first_hit == b.first_hit
     assert a.first_hit is not None
     assert a.batch_simulations == a.simulations

@@ -27,7 +27,7 @@ SLOW = pytest.mark.slow
 BROKEN = [  # the default suite keeps the variants other hunt tests compile anyway (test_cli, test_batch_screening)
     pytest.param("hunt-broken-half-quadratic", "collision", marks=SLOW),
     ("hunt-broken-no-quadratic", "collision"),
-    ("hunt-broken-hv-behind-ignored", "collision"),
+    pytest.param("hunt-broken-hv-behind-ignored", "collision", marks=SLOW),
     pytest.param("hunt-broken-weak-brake", "collision", marks=SLOW),
     pytest.param("hunt-broken-optimistic-prediction", "collision", marks=SLOW),
     ("hunt-broken-no-dmin", "min-gap"),
@@ -37,16 +37,18 @@ BROKEN = [  # the default suite keeps the variants other hunt tests compile anyw
 @pytest.mark.parametrize(("variant", "prop"), BROKEN)
 def test_broken_variant_is_falsified(variant: str, prop: str) -> None:
     """A deliberately broken variant is falsified (exact replay) within 60 examples."""
-    result = hunt(get_protocol(fixture(variant)), PAPER, properties=[prop], **BUDGET)
+    result = hunt(get_protocol(fixture(variant)), PAPER, properties=[prop], **BUDGET, iv_choices=SOLVER_FREE)
     outcome = result.properties[prop]
     assert "new" == outcome.status, result.text()
     assert outcome.replay is not None and outcome.replay.reproduces
     assert outcome.counterexample is not None and outcome.counterexample.margin is not None
 
 
+@pytest.mark.slow
 def test_conservative_variant_is_not_falsified() -> None:
     """The over-conservative brick-wall variant shows no collision within 30 examples (solver-free IV choices;
-    the slow test below adds ``optimal`` and every property)."""
+    the test below adds ``optimal`` and every property; the default suite's check is test_cli's
+    test_hunt_finding_nothing_exits_0 on the same variant)."""
     result = hunt(get_protocol(fixture("hunt-conservative-brickwall")), PAPER, properties=["collision"],
                   **{**BUDGET, "max_examples": 30}, iv_choices=SOLVER_FREE)
     assert "none" == result.properties["collision"].status, result.text()

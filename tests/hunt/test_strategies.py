@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 
+import pytest
 from hypothesis import given, settings
 
 from provesafe import Interpretation, get_protocol, load_params
@@ -124,12 +125,13 @@ def test_uniform_index_spreads_over_the_whole_range() -> None:
     assert all(0.15 <= s <= 0.35 for s in shares), shares
 
 
+@pytest.mark.slow
 def test_hunter_draws_interior_speeds() -> None:
     """At least a third as many of the hunter's leader speeds as of uniform draws (18/42) lie in the interior
     (21, 29) u (31, 41) m/s, which holds no special value: the boundary preference does not starve the
     interior (measured 18 %; 4 % before the uniform half of ``HypothesisChooser.number``)."""
     from provesafe.hunt.strategies import HypothesisChooser
 
-    vs = _hunter_draws(250, lambda data: SPACE.draw(HypothesisChooser(data)).scenario.vehicles[0].v)
+    vs = _hunter_draws(500, lambda data: SPACE.draw(HypothesisChooser(data)).scenario.vehicles[0].v)
     share = sum(1 for v in vs if 21 < v < 29 or 31 < v < 41) / len(vs)
     assert share >= 18 / 42 / 3, share
