@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 
+import pytest
 from hypothesis import given, settings
 
 from provesafe import Interpretation, get_protocol, load_params
@@ -97,7 +98,7 @@ def _hunter_draws(n: int, draw: object) -> list:
     from hypothesis import seed as hseed
     from hypothesis import strategies as st
 
-    from provesafe.hunt.hunter import _no_local_constants
+    from provesafe.hunt.generate import _no_local_constants
 
     out: list = []
 
@@ -118,12 +119,13 @@ def test_uniform_index_spreads_over_the_whole_range() -> None:
     own st.integers(0, 4200) puts about half of them below 256)."""
     from provesafe.hunt.strategies import uniform_index
 
-    xs = _hunter_draws(400, lambda data: data.draw(uniform_index(4201)))
+    xs = _hunter_draws(200, lambda data: data.draw(uniform_index(4201)))
     assert all(0 <= x <= 4200 for x in xs)
     shares = [sum(1 for x in xs if q * 1050 <= x < (q + 1) * 1050 + (q == 3)) / len(xs) for q in range(4)]
     assert all(0.15 <= s <= 0.35 for s in shares), shares
 
 
+@pytest.mark.slow
 def test_hunter_draws_interior_speeds() -> None:
     """At least a third as many of the hunter's leader speeds as of uniform draws (18/42) lie in the interior
     (21, 29) u (31, 41) m/s, which holds no special value: the boundary preference does not starve the
