@@ -61,6 +61,14 @@ AMBIGUITIES: dict[str, Ambiguity] = {a.id: a for a in (
          "floor": "max(D0_s, d_min - a h^2/2), the remark read as a floor"},
         "raw", ("prove", "certify", "simulate")),
     Ambiguity(
+        "d0.initial",
+        "Theorems 1-2's initial condition; the remark after eq. (6) ('can be as small as d_min - a h^2/2')",
+        "Does the remark's floor belong to the initial condition only (MPC (5)'s constraints as printed)?",
+        {"as-mpc": "the initial condition is the rule distance exactly as MPC (5) uses it",
+         "floored": "the minimal repair of Theorem 1: MPC (5)'s constraints keep D0_s as printed (per d0.sign); the "
+                    "initial condition, the induction invariant and the HV rule are gap >= max(D0_s, d_min - a h^2/2)"},
+        "as-mpc", ("prove",)),
+    Ambiguity(
         "ds.dmin", "Section II.A quotation of d_s from ref. [3]",
         "Does d_s include the minimal gap d_min?",
         {"quoted": "v^2/(-2a) + v h - a h^2/2, as quoted", "with-dmin": "the quotation plus d_min"},

@@ -88,8 +88,12 @@ class Protocol:
     origin: str | None = field(default=None, compare=False)
 
     # -- distances -----------------------------------------------------------------------------
-    def distance(self, name: str, interp: Interpretation | None = None) -> Distance:
-        """The distance *name* under *interp* (``d0.sign`` and ``ds.dmin`` applied)."""
+    def distance(self, name: str, interp: Interpretation | None = None, *, initial: bool = False) -> Distance:
+        """The distance *name* under *interp* (``d0.sign`` and ``ds.dmin`` applied).
+
+        initial: the distance as an initial condition / invariant (Theorems 1-2's hypothesis, the HV rule) rather
+        than in MPC (5)'s constraints; only the reading ``d0.initial=floored`` (the minimal repair of Theorem 1)
+        tells the two uses apart: there the initial condition is max(D0_s, d_min - a h^2/2), the MPC as printed."""
         interp = interp or Interpretation()
         if name not in self.distances:
             raise UnknownName(f"{name!r} is not a distance of protocol {self.id}", field="distance", value=name,
@@ -101,6 +105,8 @@ class Protocol:
             if sign == "clip0":
                 expr = sp.Max(0, expr)
             elif sign == "floor":
+                expr = sp.Max(expr, SYM["d_min"] - SYM["a"] * SYM["h"] ** 2 / 2)
+            if initial and sign != "floor" and interp.get("d0.initial") == "floored":
                 expr = sp.Max(expr, SYM["d_min"] - SYM["a"] * SYM["h"] ** 2 / 2)
         if name == "ds" and interp.get("ds.dmin") == "with-dmin":
             expr = expr + SYM["d_min"]
@@ -143,18 +149,18 @@ class Protocol:
         return "multi.iv.leader-hv" if leader == "hv" else "multi.iv.leader-iv"
 
     def rule_distance(self, key: str, interp: Interpretation | None = None, *, v: sp.Expr | None = None,
-                      vL: sp.Expr | None = None) -> sp.Expr:
+                      vL: sp.Expr | None = None, initial: bool = False) -> sp.Expr:
         """The distance [m] the rule *key* asks for, with ``a`` set to the rule's braking symbol.
 
         v, vL: own and leader speed (default: the symbols ``v``, ``vL``). The multi-lane HV row
-        follows ``multi.hv-distance``.
+        follows ``multi.hv-distance``. initial: as an initial condition rather than in MPC (5) (``distance``).
         """
         interp = interp or Interpretation()
         rule = self.rule(key)
         name = rule.distance
         if key == "multi.hv" and interp.get("multi.hv-distance") == "ds" and "ds" in self.distances:
             name = "ds"
-        d = self.distance(name, interp)
+        d = self.distance(name, interp, initial=initial)
         args: dict[str, sp.Expr] = {}
         for slot in d.args:
             if slot == "v":

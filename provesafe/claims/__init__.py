@@ -13,12 +13,15 @@ exactly, ``certify`` over boxes, the simulator and the hunter on states -- and n
   gate a class's wait -> processing), MPC (15)'s rows for c^j and c^l, Lemma 2;
 * ``lane_pairs``: Lemma 1 and Theorem 4 -- every pair a lane change affects, during and after it;
 * ``model``: the boundaries of the paper's model (how hard a leader may brake, who plans with an MPC);
+* ``fallback``: invariants of a pair whose IV may fall back when MPC (5) is infeasible (issue #13);
+* ``recursive``: the lemmas of MPC (5)'s recursive feasibility, one horizon constraint at a time;
+* ``lane``: a lane of any length as its adjacent pairs (which rule row each pair keeps, how hard its leader brakes);
 * ``safety``: what "safe" means (collision and min-gap thresholds per the ``safe`` reading).
 """
 
 from __future__ import annotations
 
-from . import hv_rule, kinematic, lane_change, lane_pairs, model, rules, safety
+from . import fallback, hv_rule, kinematic, lane, lane_change, lane_pairs, model, recursive, rules, safety
 from .hv_rule import assumed_leader_speed, hv_rule_margin
 from .kinematic import FALLBACK_ACTIONS, SpeedRange, braking_speeds, fallback_speed, speed_range
 from .rules import class_braking, rule_braking, rule_class
@@ -28,6 +31,7 @@ from .single_lane import (
     Claim,
     braking_feasible,
     braking_plan,
+    constraint_distance,
     horizon_margins,
     initial_distance,
     leader_prediction,
@@ -49,17 +53,21 @@ __all__ = [
     "braking_plan",
     "braking_speeds",
     "class_braking",
+    "constraint_distance",
+    "fallback",
     "fallback_speed",
     "horizon_margins",
     "hv_rule",
     "hv_rule_margin",
     "initial_distance",
     "kinematic",
+    "lane",
     "lane_change",
     "lane_pairs",
     "leader_prediction",
     "model",
     "prediction_soundness",
+    "recursive",
     "rule_braking",
     "rule_class",
     "rules",

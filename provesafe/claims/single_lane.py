@@ -73,6 +73,13 @@ def _a(name: str) -> sp.Symbol:
 def initial_distance(protocol: Protocol, rule_key: str, interp: Interpretation, *,
                      speed: sp.Expr = v, lead_speed: sp.Expr = vL) -> sp.Expr:
     """The distance the rule asks for, D(speed, lead_speed) [m] (Theorem 1 / 2 initial condition)."""
+    return protocol.rule_distance(rule_key, interp, v=speed, vL=lead_speed, initial=True)
+
+
+def constraint_distance(protocol: Protocol, rule_key: str, interp: Interpretation, *,
+                        speed: sp.Expr = v, lead_speed: sp.Expr = vL) -> sp.Expr:
+    """The distance in MPC (5)'s constraints, D(speed, lead_speed) [m]: the rule's distance as MPC (5) prints it
+    (it differs from ``initial_distance`` only under ``d0.initial=floored``, the minimal repair of Theorem 1)."""
     return protocol.rule_distance(rule_key, interp, v=speed, vL=lead_speed)
 
 
@@ -107,7 +114,7 @@ def horizon_margins(protocol: Protocol, rule_key: str, interp: Interpretation, h
     for k in range(horizon):
         lead_travel += pred[k][1] * h
         own_travel += plan[k] * h
-        dist = initial_distance(protocol, rule_key, interp, speed=plan[k], lead_speed=pred[k][0])
+        dist = constraint_distance(protocol, rule_key, interp, speed=plan[k], lead_speed=pred[k][0])
         out[f"k={k}"] = gap0 + lead_travel - own_travel - dist
     return out
 
@@ -152,7 +159,7 @@ def step_invariance(protocol: Protocol, rule_key: str, interp: Interpretation, *
                    Bound(gap - hyp, "initial condition")]
     if any_first_move:
         speed0, adv0 = leader_prediction(protocol, rule_key, interp, 1)[0]
-        k0 = gap + adv0 * h - u * h - initial_distance(protocol, rule_key, interp, speed=u, lead_speed=speed0)
+        k0 = gap + adv0 * h - u * h - constraint_distance(protocol, rule_key, interp, speed=u, lead_speed=speed0)
         constraints += [Bound(u, "u >= 0"), Bound(u - (v + a * h), "u >= v + a h"),
                         Bound(v_max - u, "u <= v_max"), Bound(v + a_max * h - u, "u <= v + a_max h"),
                         Bound(k0, "MPC (5) k=0 constraint")]

@@ -283,7 +283,7 @@ def _build_model(protocol: Protocol, rule_key: str, interp: Interpretation, para
     for k in range(horizon):
         acc = acc + pred[k][1] * h
         travel.append(_subs(acc, values))
-        dist_k = _subs(claims.initial_distance(protocol, rule_key, interp, speed=u, lead_speed=pred[k][0]), values)
+        dist_k = _subs(claims.constraint_distance(protocol, rule_key, interp, speed=u, lead_speed=pred[k][0]), values)
         pieces.append(_pieces_of(dist_k, u, rule_key))
     if len({len(p) for p in pieces}) != 1:
         raise InvalidVariant(f"the distance of rule {rule_key} changes shape along the horizon",

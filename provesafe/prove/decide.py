@@ -314,7 +314,27 @@ def prepare(claim: Claim, *, strict: bool = False) -> _Prepared:
 
 
 def decide(claim: Claim, *, strict: bool = False, stop_at_first: bool = True, max_leaves: int = 200000) -> Decision:
-    """Decide *claim* (parameters already substituted). ``strict``: every margin must be > 0."""
+    """Decide *claim* (parameters already substituted). ``strict``: every margin must be > 0.
+
+    A claim left ``unknown`` is decided again after its curved clips that switch on a straight line are
+    rewritten exactly as linear ones (``factorsplit.linearise``, an identity on the admissible set)."""
+    dec = _decide(claim, strict=strict, stop_at_first=stop_at_first, max_leaves=max_leaves)
+    if dec.status != "unknown":
+        return dec
+    from .factorsplit import linearise
+
+    alt = linearise(claim)
+    if alt is None:
+        return dec
+    dec2 = _decide(alt[0], strict=strict, stop_at_first=stop_at_first, max_leaves=max_leaves)
+    if dec2.status == "unknown":
+        return dec
+    dec2.reason = (f"{dec2.reason}, after splitting at the line where each curved clip switches: "
+                   + "; ".join(alt[1]))
+    return dec2
+
+
+def _decide(claim: Claim, *, strict: bool = False, stop_at_first: bool = True, max_leaves: int = 200000) -> Decision:
     try:
         prep = prepare(claim, strict=strict)
     except Unsupported as exc:

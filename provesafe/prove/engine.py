@@ -8,25 +8,20 @@ enumerated twice), then every reading of those is decided (``interpretations.rea
 from __future__ import annotations
 
 import time
-from fractions import Fraction
 from typing import Any
 
 import sympy as sp
 
-from ..claims import Claim
-from ..dims import dimension
-from ..errors import DimensionError, ProvesafeError, UnknownName, did_you_mean
+from ..errors import ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation, readings
 from ..params import Params, fstr
 from ..protocol import Protocol
 from ..verdict import EngineResult, ObligationResult, Verdict
-from ..vocabulary import SPEED, SYMBOLS
 from . import memo, special
-from .decide import GAP, Decision, decide, evaluate_claim, gap_for
+from .decide import Decision
 from .memo import claim_key
 from .obligations import SPECS, Part, Spec
-
-DIMS = {**{n: d for n, (d, _) in SYMBOLS.items()}, "u": SPEED, "w": SPEED}
+from .parts import DIMS, _decide_cached, _point_strs, decide_part, dims_ok  # noqa: F401  (re-exported)
 
 
 def _fp(parts: list[Part], params: Params) -> tuple[Any, ...]:
@@ -54,7 +49,7 @@ def build_parts(spec: Spec, protocol: Protocol, params: Params, interp: Interpre
 def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpretation | None = None) -> list[str]:
     """The ambiguities among ``spec.deps`` whose readings change the obligation's claims."""
     if spec.build is None:
-        return sorted(special.deps(spec, protocol))
+        return sorted(special.effective_deps(spec, protocol, params))
     from ..interpretations import AMBIGUITIES
     ref = Interpretation()
     base_fp = _fp(build_parts(spec, protocol, params, ref), params)
@@ -67,81 +62,6 @@ def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpr
                 keep.append(a)
                 break
     return sorted(keep)
-
-
-def dims_ok(claims: list[Claim]) -> tuple[bool, list[str]]:
-    """Dimensional analysis of every constraint and margin (all must be consistent; margins lengths)."""
-    problems = []
-    for c in claims:
-        for b in c.constraints:
-            try:
-                dimension(b.expr, field=b.label, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{b.label}: {exc.message}")
-        for lab, m in c.margins.items():
-            try:
-                dimension(m, field=lab, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{lab}: {exc.message}")
-    return (not problems), problems
-
-
-def _point_strs(pt: dict[str, Fraction]) -> dict[str, str]:
-    return {k: fstr(v) for k, v in pt.items()}
-
-
-_CACHE: dict[tuple[Any, ...], Decision] = {}
-
-
-def _decide_cached(claim: Claim, strict: bool) -> Decision:
-    """decide() memoised on the exact claim (readings often give identical parts)."""
-    key = (claim_key(claim, labels=True), strict)
-    if key not in _CACHE:
-        if len(_CACHE) > 2000:
-            _CACHE.clear()
-        _CACHE[key] = decide(claim, strict=strict)
-    return _CACHE[key]
-
-
-def decide_part(part: Part, params: Params) -> dict[str, Any]:
-    """Decide one part and replay its counterexample; returns a record for the evidence."""
-    claim = memo.substituted(part.claim, params.subs(part.cls))
-    claim = Claim(claim.id, part.claim.statement, claim.variables, claim.constraints, claim.margins,
-                  claim.gap_hypothesis, part.claim.source, claim.depends_on, claim.notes)
-    dec: Decision = _decide_cached(claim, part.strict)
-    rec: dict[str, Any] = {"part": part.name, "role": part.role, "status": dec.status, "reason": dec.reason,
-                           "decision": dec, "claim": claim, "raw": part.claim}
-    if dec.status != "violated" or dec.point is None:
-        return rec
-    point = dict(dec.point)
-    if GAP in claim.variables:
-        found = gap_for(claim, point, strict=part.strict)
-        if found is None:
-            rec.update(status="unknown", reason="a violating point was found but no violating gap (engine bug?)")
-            return rec
-        point["gap"] = found[0]
-    ev = evaluate_claim(claim, point)
-    cons_ok = all(ok for _, ok in ev["constraints"].values())
-    bad = {k: m for k, m in ev["margins"].items() if m < 0 or (part.strict and m <= 0)}
-    if not cons_ok or not bad:
-        rec.update(status="unknown", reason="the minimiser does not violate the claim when re-evaluated exactly "
-                                            "(engine bug: report it)")
-        return rec
-    label, value = min(bad.items(), key=lambda kv: kv[1])
-    rr = part.replay(point)
-    state = {k: x for k, x in point.items() if k not in ("u", "w")}
-    actions = {"follower_first_move_u" if k == "u" else "leader_speed_w": fstr(x) for k, x in point.items()
-               if k in ("u", "w")}
-    if "brake" in part.name or "braking" in part.name:
-        actions["follower"] = "maximal braking (eqs. (3)-(4) lower bound each slot)"
-    rec["counterexample"] = {"state": _point_strs(state), "actions": actions, "margin_label": label,
-                             "margin": fstr(value), "replay": rr.to_dict(), "replayed": rr.violated}
-    if not rr.violated:
-        rec.update(status="unknown", reason=f"the exact replay does not confirm the violation ({rr.detail}); "
-                                            "engine bug: report it")
-    else:
-        rec["status"] = "refuted"
-    return rec
 
 
 def combine(records: list[dict[str, Any]]) -> tuple[Verdict, str, dict[str, Any] | None]:

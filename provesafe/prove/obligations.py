@@ -595,3 +595,51 @@ SPECS.update({s.id: s for s in (
 from .statements import STATEMENT_SPECS  # noqa: E402  (statements builds on the helpers above)
 
 SPECS.update({s.id: s for s in STATEMENT_SPECS})
+
+
+# -- issue #13: safety with the `infeasible` fallback, lanes of any length, the minimal repair's reading --------
+# (decided by prove/fallback.py, prove/lane.py; the claims in claims.fallback, claims.lane)
+ASSUMPTIONS["front-brakes-per-row"] = Assumption(
+    "front-brakes-per-row", "the front vehicle of a lane brakes at most as its rule-table row allows (a^h_min when "
+    "it is an IV followed by an HV: 'it can only brake with a^h_min', Section II), like every other vehicle",
+    ("lane.safety",))
+
+_FALLBACK_DEPS = ("d0.sign", "d0.initial", *PREDICTION, "infeasible")
+_FALLBACK_HOW = ("applying any first move meeting MPC (5)'s constraints when MPC (5) is feasible and the "
+                 "`infeasible` reading's move (brake with a^i_min, brake with the rule's a, hold the speed) when it is "
+                 "not (no assumption that MPC (5) stays feasible)")
+SPECS.update({s.id: s for s in (
+    Spec("thm1.fallback-no-collision",
+         "Theorem 1's IV (rule single.iv.follower-iv) behind a leader braking at most with a^i_min, from the "
+         f"hypothesis gap > 0, gap >= D0_s(v, vL, a^i_min), {_FALLBACK_HOW}: the gap stays > 0 at every step",
+         "Theorem 1; MPC (5); the `infeasible` reading", _FALLBACK_DEPS, None),
+    Spec("thm1.fallback-min-gap",
+         "as thm1.fallback-no-collision, with the 'safe' reading min-gap: the gap stays >= d_min at every step",
+         "Theorem 1; MPC (5); the `infeasible` reading", _FALLBACK_DEPS, None),
+    Spec("thm2.fallback-no-collision",
+         "Theorem 2 (ii)'s IV (followed by an HV: rule single.iv.follower-hv, D1_s, braking a^h_min in MPC (5)) "
+         f"behind a leader of any class (braking at most with a^i_min), from gap > 0, gap >= D1_s(v, vL), "
+         f"{_FALLBACK_HOW}: the gap stays > 0 at every step", "Theorem 2 (ii); the `infeasible` reading",
+         _FALLBACK_DEPS, None),
+    Spec("thm2.fallback-min-gap",
+         "as thm2.fallback-no-collision, with the 'safe' reading min-gap: the gap stays >= d_min at every step",
+         "Theorem 2 (ii); the `infeasible` reading", _FALLBACK_DEPS, None),
+    Spec("lane.safety",
+         "for every N >= 2 and every sequence of classes (IVs and HVs, platoons of consecutive IVs, an HV behind a "
+         "platoon), from a state where every follower satisfies the initial condition of its row of the rule table "
+         "(Protocol.rule_key) with gap > 0: at every step every IV's MPC (5) is feasible, every HV can keep its rule, "
+         "every follower keeps its initial condition and every gap stays > 0 (induction over adjacent pairs: each "
+         "pair type's one-slot premises, the leader braking at most with its own row's a)",
+         "Theorems 1-2; Section II (platoons, 'an IV followed by an HV can only brake with a^h_min')",
+         ("d0.sign", "d0.initial", *PREDICTION, "platoon.hv-behind"), None, assumptions=("front-brakes-per-row",)),
+)})
+
+# The minimal repair of Theorem 1 (reading d0.initial=floored: MPC (5) as printed, the initial condition
+# gap >= max(D0_s, d_min - a h^2/2)) is decided for every Theorem 1 / 2 obligation whose claims it changes.
+for _oid in ("thm1.braking-feasible", "thm1.invariance", "thm1.recursive-feasibility", "thm1.no-collision",
+             "thm1.min-gap", "thm2.d1-invariance", "thm2.d1-invariance-moving", "thm2.d1-no-collision",
+             "thm2.d1-min-gap", "thm2.iv-follows-hv", "hv.rule-no-collision", "hv.rule-realisable",
+             "hv.rule-realisable-hv-leader"):
+    if "d0.initial" not in SPECS[_oid].deps:
+        SPECS[_oid].deps = (*SPECS[_oid].deps, "d0.initial")
+

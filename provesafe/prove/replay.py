@@ -70,9 +70,9 @@ def _reading(interp: Interpretation) -> tuple[str, ...]:
     return tuple(interp.get(a) for a in sorted(AMBIGUITIES))
 
 
-def _rule_expr(protocol: Protocol, interp: Interpretation, rule_key: str) -> sp.Expr:
-    return _remember(protocol, ("rule", id(protocol), rule_key, _reading(interp)),
-                     lambda: protocol.rule_distance(rule_key, interp))
+def _rule_expr(protocol: Protocol, interp: Interpretation, rule_key: str, mpc: bool = False) -> sp.Expr:
+    return _remember(protocol, ("rule", id(protocol), rule_key, _reading(interp), mpc),
+                     lambda: protocol.rule_distance(rule_key, interp, initial=not mpc))
 
 
 def _distance_expr(protocol: Protocol, interp: Interpretation, name: str) -> sp.Expr:
@@ -91,10 +91,11 @@ def _prediction_exprs(protocol: Protocol, interp: Interpretation, params: Params
 
 
 def rule_distance(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str, v: Fraction,
-                  vL: Fraction) -> Fraction:
-    """D(v, vL) [m] of the rule *rule_key* (the protocol's definition, evaluated exactly)."""
+                  vL: Fraction, *, mpc: bool = False) -> Fraction:
+    """D(v, vL) [m] of the rule *rule_key* (the protocol's definition, evaluated exactly) as an initial condition;
+    mpc: as in MPC (5)'s constraints (they differ only under ``d0.initial=floored``, ``Protocol.distance``)."""
     cls = "hv" if rule_key.endswith(".hv") else "iv"
-    return _value(_rule_expr(protocol, interp, rule_key), params, cls, v=v, vL=vL)
+    return _value(_rule_expr(protocol, interp, rule_key, mpc), params, cls, v=v, vL=vL)
 
 
 def distance(protocol: Protocol, interp: Interpretation, params: Params, name: str, **slots: Fraction) -> Fraction:
@@ -141,7 +142,7 @@ def horizon(protocol: Protocol, interp: Interpretation, params: Params, rule_key
         s_k, adv_k = predicted_leader(protocol, interp, params, rule_key, vL, k)
         x = step_1d(x, plan[k], params.h)
         xL = step_1d(xL, adv_k, params.h)
-        m = xL - x - rule_distance(protocol, interp, params, rule_key, plan[k], s_k)
+        m = xL - x - rule_distance(protocol, interp, params, rule_key, plan[k], s_k, mpc=True)
         steps.append({"k": str(k), "v_k": fstr(plan[k]), "x": fstr(x), "x_lead_pred": fstr(xL), "margin": fstr(m)})
         if worst is None or m < worst[0]:
             worst = (m, k)
@@ -168,7 +169,7 @@ def one_step(protocol: Protocol, interp: Interpretation, params: Params, rule_ke
         "w_admissible": lead.lower <= w <= lead.upper,
         "gap1": xL1 - x1,
         "hypothesis": gap - rule_distance(protocol, interp, params, rule_key, v, vL),
-        "k0": xL1_pred - x1 - rule_distance(protocol, interp, params, rule_key, u, s0),
+        "k0": xL1_pred - x1 - rule_distance(protocol, interp, params, rule_key, u, s0, mpc=True),
         "target": xL1 - x1 - rule_distance(protocol, interp, params, rule_key, u, w),
     }
 

@@ -20,6 +20,7 @@ from typing import Any
 import sympy as sp
 
 from .. import claims as C
+from ..claims import recursive as CR
 from ..dims import dimension
 from ..errors import DimensionError
 from ..interpretations import Interpretation
@@ -31,20 +32,82 @@ from . import replay as R
 from .decide import decide
 from .memo import cached, substituted, xreplace
 from .obligations import PREDICTION, Spec, monotone_claim
+from .parts import _decide_cached
 
 
 def deps(spec: Spec, protocol: Protocol) -> tuple[str, ...]:
+    from . import fallback, lane
+
+    if spec.id in fallback.SUBJECTS:
+        return fallback.deps(spec.id, protocol)
+    if spec.id == "lane.safety":
+        return lane.deps(protocol)
     if spec.id == "thm1.recursive-feasibility":
-        return tuple(d for d in ("d0.sign", *protocol.prediction_dependencies()) if d != "lead.accel")
+        return tuple(d for d in ("d0.sign", "d0.initial", *protocol.prediction_dependencies()) if d != "lead.accel")
     if spec.id == "lemma2.condition":
         return ("lemma2.sign", "lemma2.cos", "lane.a")
     return spec.deps
 
 
+def _reading_fingerprint(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> Any:
+    """What the decision of a dedicated obligation reads from the protocol under *interp* (the rule distances as
+    initial condition and in MPC (5), the leader prediction, the fallback move, the lane's pair types), with the
+    parameters substituted; None when the obligation has no such fingerprint."""
+    from ..claims import lane as CL
+    from . import fallback
+
+    if spec.id in fallback.SUBJECTS:
+        from ..claims import fallback as CF
+
+        rk0 = fallback.SUBJECTS[spec.id][0]
+        keys = [rk0]
+        extra: tuple[Any, ...] = (xreplace(CF.fallback_speed(protocol, rk0, interp), params.subs("iv")),)
+    elif spec.id == "lane.safety":
+        types = CL.pair_types(protocol, interp)
+        keys = sorted({k for t in types for k in (t.rule, t.leader_rule)})
+        extra = (tuple(sorted((t.rule, t.leader_rule) for t in types)),)
+    else:
+        return None
+    out = []
+    for rk in keys:
+        subs = params.subs(C.rule_class(rk))
+        pred = C.leader_prediction(protocol, rk, interp, params.horizon)
+        out.append((rk, xreplace(C.initial_distance(protocol, rk, interp), subs),
+                    xreplace(C.constraint_distance(protocol, rk, interp), subs),
+                    tuple((xreplace(s_, subs), xreplace(a_, subs)) for s_, a_ in pred)))
+    return (tuple(out), extra)
+
+
+def effective_deps(spec: Spec, protocol: Protocol, params: Params) -> tuple[str, ...]:
+    """``deps``, without the ambiguities none of whose readings changes what the decision reads
+    (``_reading_fingerprint``): a reading that gives the identical problem is not decided twice."""
+    from ..interpretations import AMBIGUITIES
+
+    declared = deps(spec, protocol)
+    base = _reading_fingerprint(spec, protocol, params, Interpretation())
+    if base is None:
+        return declared
+    keep = []
+    for a in declared:
+        for opt in AMBIGUITIES[a].options:
+            if opt != AMBIGUITIES[a].default and \
+                    _reading_fingerprint(spec, protocol, params, Interpretation({a: opt})) != base:
+                keep.append(a)
+                break
+    return tuple(keep)
+
+
 def run(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> ObligationResult:
-    fn = {"thm1.recursive-feasibility": _recursive, "lemma2.condition": _lemma2,
-          "fig4.initial-condition": _fig4_start, "fig4.platoon-spacing": _fig4_platoon,
-          "fig5.initial-condition": _fig5}.get(spec.id) or spec.custom  # custom: prove/statements.py
+    import functools
+
+    from . import fallback, lane
+
+    fns: dict[str, Any] = {"thm1.recursive-feasibility": _recursive, "lemma2.condition": _lemma2,
+                           "fig4.initial-condition": _fig4_start, "fig4.platoon-spacing": _fig4_platoon,
+                           "fig5.initial-condition": _fig5, "lane.safety": lane.run}
+    for oid in fallback.SUBJECTS:
+        fns[oid] = functools.partial(fallback.run, oid)
+    fn = fns.get(spec.id) or spec.custom  # custom: prove/statements.py
     assert fn is not None, f"obligation {spec.id} has neither parts nor a dedicated decision"
     out: Any = fn(protocol, params, interp)
     verdict, reason, evidence, cx, dims = out
@@ -64,8 +127,66 @@ def _grid(vmax: Fraction, a: Fraction, h: Fraction, N: int, lead: bool) -> list[
 
 
 def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tuple[Any, ...]:
+    """Proof by lemmas (see ``_recursive_lemmas``); else a concrete chain (exact search); else unknown."""
     rk = "single.iv.follower-iv"
     mono = decide(substituted(monotone_claim(protocol, rk, interp), params.subs("iv")))
+    lemmas, witnesses = _recursive_lemmas(protocol, params, interp, rk)
+    evidence: dict[str, Any] = {"extremality_lemma": mono.summary(), "lemmas": lemmas,
+                                "method": "lemmas: the extremality lemma, the shift identities (symbolic), "
+                                          "D non-increasing in the leader speed, the prediction shift and the last "
+                                          "constraint, each decided exactly; otherwise an exact search over "
+                                          "rational states with the smallest feasible gap"}
+    if mono.status == "proved" and all(lm["status"] == "proved" for lm in lemmas):
+        return (Verdict.PROVED, "feasible at t means (extremality lemma, proved) the plan (u, then maximal braking) "
+                "meets all N constraints; for j < N-1, constraint j at t+h minus constraint j+1 at t is (identity, "
+                "symbolic in the parameters) a sum of prediction-shift terms and D(p, speed_{j+1}(vL)) - "
+                "D(p, speed_j(w)), all >= 0 (proved); constraint N-1 at t+h follows from constraint N-1 at t "
+                "(last-constraint lemma, proved): so maximal braking from u is feasible at t+h", evidence, None, True)
+    failed = [lm for lm in lemmas if lm["status"] != "proved"]
+    found = _recursive_search(protocol, params, interp, rk, mono, evidence, witnesses)
+    if found is not None:
+        return found
+    why = ("the extremality lemma is not proved" if mono.status != "proved" else
+           "; ".join(f"{lm['lemma']}: {lm['status']} ({lm['reason'][:160]})" for lm in failed))
+    return (Verdict.UNKNOWN, f"not proved ({why}) and no counterexample among {evidence.get('states_checked', 0)} "
+            "exact states (worst gap)", evidence, None, True)
+
+
+def _recursive_lemmas(protocol: Protocol, params: Params, interp: Interpretation,
+                      rk: str) -> tuple[list[dict[str, Any]], list[dict[str, Fraction]]]:
+    """The lemmas of the proof, each decided exactly, and the points where a lemma fails."""
+    N, subs = params.horizon, params.subs("iv")
+    out: list[dict[str, Any]] = []
+    witnesses: list[dict[str, Fraction]] = []
+    residuals = cached(CR.feasibility_shift_identities, protocol, rk, interp, N)
+    bad = [j for j, r in enumerate(residuals) if r != 0]
+    out.append({"lemma": "shift identities", "status": "proved" if not bad else "unknown",
+                "reason": ("constraint j at t+h minus constraint j+1 at t (j = N-1: minus the predicted gap after "
+                           "N slots) equals the bounded sum, for every plan and all parameters (sympy expand: 0)")
+                if not bad else f"residual not 0 for j in {bad}"})
+    for name, claim in (
+            ("leader-speed monotonicity", cached(CR.leader_speed_monotone, protocol, rk, interp)),
+            ("prediction shift", cached(CR.prediction_shift, protocol, rk, interp, N, leader_brake="a_i")),
+            ("last constraint", cached(CR.last_constraint_step, protocol, rk, interp, N, leader_brake="a_i"))):
+        dec = _decide_cached(substituted(claim, subs), False)
+        reason = dec.reason or (f"margin {dec.margin_label} = {fstr(dec.margin_value)} at "
+                                + ", ".join(f"{k}={fstr(x)}" for k, x in (dec.point or {}).items())
+                                if dec.margin_value is not None else dec.status)
+        out.append({"lemma": name, "status": dec.status, "reason": reason, "statement": claim.statement,
+                    "point": None if dec.point is None else {k: fstr(x) for k, x in dec.point.items()},
+                    "margin": dec.margin_label})
+        if dec.point is not None:
+            witnesses.append(dict(dec.point))
+        if dec.status != "proved":
+            break  # the proof fails here; the search below looks for a counterexample
+    return out, witnesses
+
+
+def _recursive_search(protocol: Protocol, params: Params, interp: Interpretation, rk: str, mono: Any,
+                      evidence: dict[str, Any], witnesses: list[dict[str, Fraction]]) -> tuple[Any, ...] | None:
+    """A concrete chain: MPC (5) feasible at t (plan exhibited), a feasible first move, an admissible leader
+    speed, and maximal braking failing at t+h -- searched over exact rational states with the worst
+    (smallest feasible) gap, replayed; the speeds of failing lemmas' witnesses are searched first."""
     a = params.a_i
     h, N, vc = params.h, params.horizon, params.iv
     subs = params.subs("iv")
@@ -74,19 +195,23 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
     vmax = vc.v_max
     plan_syms = [sp.Symbol(f"p{k}", real=True) for k in range(N)]
     hm = cached(C.horizon_margins, protocol, rk, interp, N, plan=plan_syms)
-    # evaluated with the parameters as arguments (exact, the same values as after substitution)
     pnames = [str(sym) for sym in subs]
     pvals = [Fraction(int(x.p), int(x.q)) for x in subs.values()]
     hm_fn = {k: exact_function(m, [*names, *map(str, plan_syms), *pnames]) for k, m in hm.items()}
     bf = cached(C.braking_feasible, protocol, rk, interp, N)
     bf_fn = [exact_function(xreplace(m, subs), names) for m in bf.margins.values()]
     checked = 0
-    evidence: dict[str, Any] = {"extremality_lemma": mono.summary(),
-                                "method": "exact search over rational states with the smallest feasible gap"}
-    for vv, vl in itertools.product(_grid(vmax, a, h, N, False), _grid(vmax, a, h, N, True)):
+    pairs: list[tuple[Fraction, Fraction, list[Fraction] | None, list[Fraction] | None]] = []
+    for wt in witnesses:
+        if "vL" in wt and "w" in wt:
+            for uu in ([wt["u"]] if "u" in wt else [Fraction(0), -a * h / 2, -a * h, Fraction(1), Fraction(5), vmax]):
+                pairs.append((uu, wt["vL"], [uu], [wt["w"]]))  # v = u: the move u is admissible after v
+    pairs += [(vv, vl, None, None) for vv, vl in itertools.product(_grid(vmax, a, h, N, False),
+                                                                   _grid(vmax, a, h, N, True))]
+    for vv, vl, us, ws in pairs:
         own = R.speed_bounds(vv, a, vc.a_max, vmax, h)
         lead = R.speed_bounds(vl, a, vc.a_max, vmax, h)
-        for uu, ww in itertools.product(sorted({own.lower, own.upper}), sorted({lead.lower, lead.upper})):
+        for uu, ww in itertools.product(us or sorted({own.lower, own.upper}), ws or sorted({lead.lower, lead.upper})):
             plan = [uu, *R.braking_speeds(uu, a, params, "iv", N - 1)]
             # smallest gap with the plan (u, then maximal braking) feasible at t (claims' margins)
             lows = [-Fraction(hm_fn[k](vv, vl, 0, *plan, *pvals)) for k in hm_fn]
@@ -106,6 +231,7 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
                               "plan_at_t": [fstr(x) for x in plan]},
                   "margin_label": nxt.detail, "margin": fstr(nxt.margin),
                   "replay": {"t": now.to_dict(), "t+h": nxt.to_dict()}, "replayed": True}
+            evidence["states_checked"] = checked
             if mono.status != "proved":
                 return (Verdict.UNKNOWN, "maximal braking fails at t+h, but the extremality lemma is not proved "
                         f"({mono.reason}), so another plan may be feasible", evidence, None, True)
@@ -113,8 +239,7 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
                     f"{fstr(now.margin)}) but at t+h maximal braking violates a constraint by {fstr(nxt.margin)} m, "
                     "so by the extremality lemma no plan is feasible", evidence, cx, True)
     evidence["states_checked"] = checked
-    return (Verdict.UNKNOWN, f"no counterexample among {checked} exact states (worst gap); the exact method does not "
-            "cover the N-fold disjunction of the feasibility hypothesis", evidence, None, True)
+    return None
 
 
 # -- Lemma 2 -----------------------------------------------------------------------------------------
