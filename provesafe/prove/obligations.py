@@ -638,8 +638,7 @@ SPECS.update({s.id: s for s in (
 # gap >= max(D0_s, d_min - a h^2/2)) is decided for every Theorem 1 / 2 obligation whose claims it changes.
 for _oid in ("thm1.braking-feasible", "thm1.invariance", "thm1.recursive-feasibility", "thm1.no-collision",
              "thm1.min-gap", "thm2.d1-invariance", "thm2.d1-invariance-moving", "thm2.d1-no-collision",
-             "thm2.d1-min-gap", "thm2.iv-follows-hv", "hv.rule-no-collision", "hv.rule-realisable",
-             "hv.rule-realisable-hv-leader"):
+             "thm2.d1-min-gap", "thm2.iv-follows-hv"):
     if "d0.initial" not in SPECS[_oid].deps:
         SPECS[_oid].deps = (*SPECS[_oid].deps, "d0.initial")
 

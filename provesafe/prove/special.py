@@ -1,11 +1,14 @@
 """Obligations decided by a dedicated exact argument rather than one generic Claim.
 
-* ``thm1.recursive-feasibility``: the extremality lemma (every MPC (5) margin is non-increasing
+* ``thm1.recursive-feasibility``: proved by lemmas (``claims.recursive``: the shift identities, D non-increasing
+  in the leader speed, the prediction shift, the last constraint, each decided exactly); otherwise the
+  extremality lemma (every MPC (5) margin is non-increasing
   in every planned speed because the distance is non-decreasing in the own speed, decided
   exactly) reduces feasibility to feasibility of the maximal-braking plan; a counterexample is a
   concrete chain (state feasible at t via an exhibited plan, a feasible first move, an admissible
   leader speed, and maximal braking failing at t+h), searched over exact rational states with the
   worst (smallest feasible) gap, and replayed.
+* ``thm*.fallback-*`` (``fallback``) and ``lane.safety`` (``lane``): dispatched to their modules.
 * ``lemma2.condition``: the sign of the printed time bound and the dimensions of eq. (16).
 * ``fig4.*`` / ``fig5.initial-condition``: finite exact checks of the rule table at the
   simulation starts of Section IV.

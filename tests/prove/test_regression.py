@@ -48,9 +48,10 @@ def test_iv_follows_hv_ds_default_reading_proved_on_505_pieces() -> None:
 
 
 def test_no_collision_proved_in_every_reading() -> None:
-    """thm1.no-collision is proved in all 18 readings; the default reading's exact minimum is 5001/2500 m."""
+    """thm1.no-collision is proved in all 30 readings (18, and 12 with d0.initial=floored, the minimal repair, which
+    adds nothing to d0.sign=floor); the default reading's exact minimum is 5001/2500 m."""
     res = run_prove(LMK, PAPER, obligations=["thm1.no-collision"]).results
-    assert 18 == len(res)
+    assert 30 == len(res)
     assert {"proved"} == {r.verdict.value for r in res}
     parts = [(p["status"], p["pieces"], p["minimum"]) for p in res[0].evidence["parts"]]
     assert [("proved", 2, "5001/2500"), ("proved", 2, "5001/2500")] == parts
