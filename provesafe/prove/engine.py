@@ -8,6 +8,7 @@ enumerated twice), then every reading of those is decided (``interpretations.rea
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import sympy as sp
@@ -149,7 +150,25 @@ def obligation_results(oid: str, protocol: Protocol, params: Params,
     rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
     # d0.initial=floored adds nothing to d0.sign=floor (already floored everywhere): that reading is not decided twice
     rs = [r for r in rs if not (r.choices.get("d0.initial") == "floored" and r.get("d0.sign") == "floor")] or rs
-    return [run_obligation(spec, protocol, params, interp) for interp in rs]
+    if spec.build is not None:
+        return [run_obligation(spec, protocol, params, interp) for interp in rs]
+    # a dedicated decision (fallback, lane) whose problem is identical under two readings is decided once
+    out: list[ObligationResult] = []
+    seen: dict[Any, ObligationResult] = {}
+    for interp in rs:
+        fp = special.reading_fingerprint(spec, protocol, params, interp)
+        if fp is not None and fp in seen:
+            first = seen[fp]
+            same = ", ".join(f"{k}={v}" for k, v in sorted(first.interpretation.items()))
+            out.append(replace(first, interpretation=interp.to_dict(), seconds=0.0,
+                               reason=f"the same problem as the reading {same} (identical distances, prediction and "
+                                      f"moves): {first.reason}"))
+            continue
+        res = run_obligation(spec, protocol, params, interp)
+        if fp is not None:
+            seen[fp] = res
+        out.append(res)
+    return out
 
 
 def _task(args: tuple[str, Protocol, Params, Interpretation | None]) -> list[ObligationResult]:

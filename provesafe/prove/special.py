@@ -52,7 +52,7 @@ def deps(spec: Spec, protocol: Protocol) -> tuple[str, ...]:
     return spec.deps
 
 
-def _reading_fingerprint(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> Any:
+def reading_fingerprint(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> Any:
     """What the decision of a dedicated obligation reads from the protocol under *interp* (the rule distances as
     initial condition and in MPC (5), the leader prediction, the fallback move, the lane's pair types), with the
     parameters substituted; None when the obligation has no such fingerprint."""
@@ -83,18 +83,18 @@ def _reading_fingerprint(spec: Spec, protocol: Protocol, params: Params, interp:
 
 def effective_deps(spec: Spec, protocol: Protocol, params: Params) -> tuple[str, ...]:
     """``deps``, without the ambiguities none of whose readings changes what the decision reads
-    (``_reading_fingerprint``): a reading that gives the identical problem is not decided twice."""
+    (``reading_fingerprint``): a reading that gives the identical problem is not decided twice."""
     from ..interpretations import AMBIGUITIES
 
     declared = deps(spec, protocol)
-    base = _reading_fingerprint(spec, protocol, params, Interpretation())
+    base = reading_fingerprint(spec, protocol, params, Interpretation())
     if base is None:
         return declared
     keep = []
     for a in declared:
         for opt in AMBIGUITIES[a].options:
             if opt != AMBIGUITIES[a].default and \
-                    _reading_fingerprint(spec, protocol, params, Interpretation({a: opt})) != base:
+                    reading_fingerprint(spec, protocol, params, Interpretation({a: opt})) != base:
                 keep.append(a)
                 break
     return tuple(keep)

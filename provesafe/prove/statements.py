@@ -396,13 +396,15 @@ COVERAGE: tuple[Statement, ...] = (
     Statement("Theorem 1", "IVs only: safe under MPC (5) from the initial condition",
               ("thm1.braking-feasible", "thm1.invariance", "thm1.recursive-feasibility", "thm1.no-collision",
                "thm1.min-gap", "thm1.no-collision-length", "recursive-feasibility", "hunt.collision",
-               "hunt.min-gap", "hunt.invariant")),
+               "hunt.min-gap", "hunt.invariant", "thm1.fallback-no-collision", "thm1.fallback-min-gap",
+               "lane.safety")),
     Statement("eq. (7)", "nearest following vehicle", (), "a definition (no claim); the simulator applies it"),
     Statement("Rule for HVs (single lane)", "HVs keep gap > D0_s(v, vL, a^h_min)",
               ("hv.rule-no-collision", "hv.rule-realisable", "hv.rule-realisable-hv-leader", "hunt.hv-rule")),
     Statement("Theorem 2", "IVs and HVs in one lane, D1_s for an IV followed by an HV",
               ("thm2.d1-invariance", "thm2.d1-invariance-moving", "thm2.d1-no-collision", "thm2.d1-min-gap",
-               "thm2.iv-follower-distance", "thm2.iv-follows-hv")),
+               "thm2.iv-follower-distance", "thm2.iv-follows-hv", "thm2.fallback-no-collision",
+               "thm2.fallback-min-gap", "lane.safety")),
     Statement("eq. (8)", "D1_s", ("thm2.d1-invariance", "thm2.d1-invariance-moving")),
     Statement("Table I", "objective functions (follow, join/maintain, split)", (), "objectives, not claims: every "
               "obligation quantifies over every feasible first move, so no verdict depends on J; the simulator "

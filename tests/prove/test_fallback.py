@@ -140,3 +140,17 @@ def test_braking_envelope_bounds_the_discrete_braking_travel() -> None:
         assert x ** 2 / (-2 * a) - x * h / 2 <= travel <= x ** 2 / (-2 * a)
     e = CF.braking_envelope(SYM["a_i"], SYM["a_i"]).xreplace(PAPER.subs("iv"))
     assert 0 == e.xreplace({SYM["v"]: 0, SYM["vL"]: 0})
+
+
+def test_readings_with_the_same_problem_are_decided_once() -> None:
+    """For Theorem 1's IV (rule braking a^i_min) `brake` and `rule-brake` are the same move: one fingerprint;
+    `hold` and Theorem 2's IV (rule braking a^h_min) differ."""
+    from provesafe.prove import special
+
+    def fp(oid: str, reading: str):
+        return special.reading_fingerprint(SPECS[oid], LMK, PAPER, Interpretation({"infeasible": reading}))
+
+    assert fp("thm1.fallback-no-collision", "brake") == fp("thm1.fallback-no-collision", "rule-brake")
+    assert fp("thm1.fallback-no-collision", "brake") != fp("thm1.fallback-no-collision", "hold")
+    assert fp("thm2.fallback-no-collision", "brake") != fp("thm2.fallback-no-collision", "rule-brake")
+    assert "lead.accel" not in special.effective_deps(SPECS["thm1.fallback-no-collision"], LMK, PAPER)
