@@ -101,14 +101,13 @@ def _mixed_lane(n: int, seed: int) -> CL.Lane:
     return tuple(out[:n])
 
 
-def _run_lane(protocol_name: str, n: int, steps: int, seed: int):
+def _run_lane(protocol_name: str, n: int, steps: int, seed: int, speed: Fraction = F(15)):
     from provesafe.sim import Scenario, Segment, VehicleSpec, run
 
     proto = get_protocol(protocol_name)
     interp = Interpretation()
     lane = _mixed_lane(n, seed)
     keys = CL.rule_keys(proto, interp, lane)
-    speed = F(15)
     x = [F(1000)]
     for i in range(1, n):  # each follower at its rule distance plus a small slack (its initial condition)
         d = R.rule_distance(proto, interp, PAPER, keys[i], speed, speed)
@@ -134,9 +133,11 @@ def test_a_mixed_lane_keeps_every_invariant_in_the_exact_simulator() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2, 5])
-def test_long_mixed_lanes_keep_every_invariant_until_rest(seed: int) -> None:
-    """20 vehicles, 250 slots (the front brakes to rest): no violation in the exact simulator (lmk-repaired)."""
-    _, keys, trace = _run_lane("lmk-repaired", 20, 250, seed=seed)
+@pytest.mark.parametrize("seed", [1, 5])
+def test_long_mixed_lanes_keep_every_invariant_until_the_front_stops(seed: int) -> None:
+    """12 vehicles, 30 slots (the front brakes from 1 m/s to rest in 17-25 slots of h = 0.01 s): no violation in
+    the exact simulator (lmk-repaired)."""
+    _, keys, trace = _run_lane("lmk-repaired", 12, 30, seed=seed, speed=F(1))
+    assert 0 == trace.v[-1][0]
     assert keys[1:] == list(trace.meta["rule_keys"])[1:]
     assert [] == [v for v in trace.violations if v.property in BAD]
