@@ -85,7 +85,7 @@ AMBIGUITIES: dict[str, Ambiguity] = {a.id: a for a in (
         {"brake": "brake with its class's most rapid deceleration a^i_min",
          "rule-brake": "brake with the rule table's deceleration",
          "hold": "keep its previous speed"},
-        "brake", ("simulate", "hunt")),
+        "brake", ("prove", "simulate", "hunt")),
     Ambiguity(
         "lane.a", "Section III.B: 'assume all vehicles have the same parameter a_min'",
         "Which a_min do the lane-change protocol (i)-(iv), MPC (15) and Lemma 2 use?",
