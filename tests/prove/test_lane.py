@@ -65,7 +65,10 @@ def test_the_paper_lane_is_refuted_with_a_replayed_pair_counterexample() -> None
     cx = o.counterexample
     assert cx["replayed"] is True and cx["margin"].startswith("-")
     assert ["hv", "hv"] == cx["lane_front_first"]
-    assert ("front-brakes-per-row",) == tuple(o.assumptions) or not o.assumptions
+    from provesafe.prove.obligations import ASSUMPTIONS, SPECS
+
+    assert ("front-brakes-per-row",) == SPECS["lane.safety"].assumptions
+    assert "front-brakes-per-row" in ASSUMPTIONS
 
 
 @pytest.mark.slow
