@@ -104,13 +104,14 @@ def _mixed_lane(n: int, seed: int) -> CL.Lane:
     return tuple(out[:n])
 
 
-def _run_lane(protocol_name: str, n: int, steps: int, seed: int, speed: Fraction = F(15)):
+def _run_lane(protocol_name: str, n: int, steps: int, seed: int, speed_m_s: int = 15):
     from provesafe.sim import Scenario, Segment, VehicleSpec, run
 
     proto = get_protocol(protocol_name)
     interp = Interpretation()
     lane = _mixed_lane(n, seed)
     keys = CL.rule_keys(proto, interp, lane)
+    speed = F(speed_m_s)
     x = [F(1000)]
     for i in range(1, n):  # each follower at its rule distance plus a small slack (its initial condition)
         d = R.rule_distance(proto, interp, PAPER, keys[i], speed, speed)
@@ -140,7 +141,7 @@ def test_a_mixed_lane_keeps_every_invariant_in_the_exact_simulator() -> None:
 def test_long_mixed_lanes_keep_every_invariant_until_the_front_stops(seed: int) -> None:
     """12 vehicles, 30 slots (the front brakes from 1 m/s to rest in 17-25 slots of h = 0.01 s): no violation in
     the exact simulator (lmk-repaired)."""
-    _, keys, trace = _run_lane("lmk-repaired", 12, 30, seed=seed, speed=F(1))
+    _, keys, trace = _run_lane("lmk-repaired", 12, 30, seed=seed, speed_m_s=1)
     assert 0 == trace.v[-1][0]
     assert keys[1:] == list(trace.meta["rule_keys"])[1:]
     assert [] == [v for v in trace.violations if v.property in BAD]
