@@ -21,10 +21,12 @@ from fractions import Fraction
 from typing import Any
 
 import sympy as sp
+from flint import fmpq
 
 from ..claims import Claim
 from ..compile import exact_function
 from ..vocabulary import SYM
+from .memo import sstr
 from .polytope import Linear, Minimum, QPoly, Region, Unsupported, minimise
 
 GAP = SYM["gap"]
@@ -181,7 +183,20 @@ def _qpoly(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> QPoly:
     return QPoly(len(syms), dict(got))
 
 
+def _qpoly_atoms(e: sp.Expr, syms: tuple[sp.Symbol, ...], atoms: tuple[sp.Basic, ...], rep: dict[sp.Basic, sp.Basic],
+                 allsyms: tuple[sp.Symbol, ...]) -> QPoly:
+    """``_qpoly(e.xreplace(rep), allsyms)``: *e* as a polynomial in the symbols and the atoms (each atom
+    replaced by its dummy in *rep*), read directly from *e* when the converter applies."""
+    direct = _terms_of(e, (*syms, *atoms))
+    if direct is not None:
+        return QPoly(len(allsyms), dict(direct))
+    return _qpoly(e.xreplace(rep), allsyms)
+
+
 def _qpoly_terms(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> dict[tuple[int, ...], Fraction]:
+    direct = _terms_of(e, syms)
+    if direct is not None:
+        return direct
     p = sp.Poly(sp.expand(e), *syms)
     terms: dict[tuple[int, ...], Fraction] = {}
     for mono, c in p.terms():
@@ -191,9 +206,67 @@ def _qpoly_terms(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> dict[tuple[int, ...
     return terms
 
 
-def _compose(f: QPoly, subs: dict[int, QPoly], n: int) -> QPoly:
-    """f(x, z) with z_j replaced by linear polynomials in x (indices >= n are atoms)."""
-    return _Composer(f, n).compose(subs)
+_TERMS: dict[tuple[sp.Basic, tuple[sp.Basic, ...]], Terms | None] = {}
+
+
+def _terms_of(e: sp.Expr, gens: tuple[sp.Basic, ...]) -> Terms | None:
+    """The polynomial *e* in the generators *gens* (symbols, or whole subexpressions such as a linear
+    atom, matched structurally as ``xreplace`` matches them) as exact terms, in the order
+    ``sympy.Poly(...).terms()`` lists them; None where the small converter does not apply (a
+    non-rational number, another symbol, a negative power, ...): the caller then asks sympy."""
+    key = (e, gens)
+    if key in _TERMS:
+        return _TERMS[key]
+    index = {g: i for i, g in enumerate(gens)}
+    memo: dict[sp.Basic, Terms | None] = {}
+    got = _terms_rec(e, index, len(gens), memo)
+    if got is not None:
+        zero = (0,) * len(gens)
+        got = dict(sorted(((m, c) for m, c in got.items() if c != 0), reverse=True)) or {zero: Fraction(0)}
+    if len(_TERMS) > 200000:
+        _TERMS.clear()
+    _TERMS[key] = got
+    return got
+
+
+def _terms_rec(e: sp.Basic, index: dict[sp.Basic, int], n: int, memo: dict[sp.Basic, Terms | None]) -> Terms | None:
+    if e in memo:
+        return memo[e]
+    out: Terms | None
+    if e in index:
+        mono = [0] * n
+        mono[index[e]] = 1
+        out = {tuple(mono): Fraction(1)}
+    elif e.is_Rational:
+        out = {(0,) * n: Fraction(int(e.p), int(e.q))}  # type: ignore[attr-defined]
+    elif e.is_Add:
+        out = {}
+        for a in e.args:
+            t = _terms_rec(a, index, n, memo)
+            if t is None:
+                out = None
+                break
+            for m, c in t.items():
+                out[m] = out.get(m, Fraction(0)) + c
+    elif e.is_Mul:
+        out = {(0,) * n: Fraction(1)}
+        for a in e.args:
+            t = _terms_rec(a, index, n, memo)
+            if t is None:
+                out = None
+                break
+            out = _mul(out, t)
+    elif e.is_Pow and e.exp.is_Integer and int(e.exp) >= 0:  # type: ignore[attr-defined]
+        base = _terms_rec(e.base, index, n, memo)  # type: ignore[attr-defined]
+        out = None
+        if base is not None:
+            out = {(0,) * n: Fraction(1)}
+            for _ in range(int(e.exp)):  # type: ignore[attr-defined]
+                out = _mul(out, base)
+    else:
+        out = None
+    memo[e] = out
+    return out
 
 
 Terms = dict[tuple[int, ...], Fraction]
@@ -209,41 +282,58 @@ def _mul(a: Terms, b: Terms) -> Terms:
 
 
 class _Composer:
-    """``_compose`` for one polynomial and many choices of the atoms' linear pieces.
+    """f(x, z) with z_j (indices >= n: the atoms) replaced by linear polynomials in x, for one
+    polynomial and many choices of the atoms' linear pieces.
 
     The terms are grouped by the atoms they contain; each group's expansion is remembered per
-    choice of those atoms' pieces (the pieces are identified by object), so a leaf of the case split
+    choice of those atoms' pieces (identified by their number), so a leaf of the case split
     only adds up expansions shared with its neighbours. Exact: the same sums in another order.
     """
 
     def __init__(self, f: QPoly, n: int) -> None:
         self.n = n
-        groups: dict[tuple[tuple[int, int], ...], Terms] = {}
-        for mono, c in f.terms.items():
+        groups: dict[tuple[tuple[int, int], ...], QTerms] = {}
+        for mono, c in f.qterms().items():
             support = tuple((n + j, e) for j, e in enumerate(mono[n:]) if e)
             g = groups.setdefault(support, {})
             xm = tuple(mono[:n])
-            g[xm] = g.get(xm, Fraction(0)) + c
+            g[xm] = g.get(xm, _QZERO) + c
         self.groups = list(groups.items())
-        self.memo: dict[tuple[int, tuple[int, ...]], Terms] = {}
+        self.memo: dict[tuple[int, tuple[int, ...]], QTerms] = {}
 
-    def compose(self, subs: dict[int, QPoly]) -> QPoly:
+    def compose(self, subs: dict[int, QPoly], which: dict[int, int]) -> QPoly:
+        """f with atom j replaced by ``subs[j]``, the piece number ``which[j]`` of that atom."""
         n = self.n
-        out: Terms = {}
+        out: QTerms = {}
         for gi, (support, terms) in enumerate(self.groups):
-            key = (gi, tuple(id(subs[j]) for j, _ in support))
+            key = (gi, tuple(which[j] for j, _ in support))
             expanded = self.memo.get(key)
             if expanded is None:
                 expanded = dict(terms)
                 for j, e in support:
                     for _ in range(e):
-                        expanded = _mul(expanded, subs[j].terms)
+                        expanded = _mul_q(expanded, subs[j].qterms())
                 self.memo[key] = expanded
             for m, cc in expanded.items():
-                out[m] = out.get(m, Fraction(0)) + cc
+                got = out.get(m)
+                out[m] = cc if got is None else got + cc
         zero = (0,) * n
-        out = {m: c for m, c in out.items() if c != 0} or {zero: Fraction(0)}
-        return QPoly(n, out)
+        out = {m: c for m, c in out.items() if c != 0} or {zero: _QZERO}
+        return QPoly(n, qterms=out)
+
+
+QTerms = dict[tuple[int, ...], fmpq]
+_QZERO = fmpq(0)
+
+
+def _mul_q(a: QTerms, b: QTerms) -> QTerms:
+    r: QTerms = {}
+    for ma, ca in a.items():
+        for mb, cb in b.items():
+            m = tuple(x + y for x, y in zip(ma, mb, strict=True))
+            got = r.get(m)
+            r[m] = ca * cb if got is None else got + ca * cb
+    return r
 
 
 # -- the decision ----------------------------------------------------------------------------------
@@ -319,10 +409,10 @@ def decide(claim: Claim, *, strict: bool = False, stop_at_first: bool = True, ma
         prep = prepare(claim, strict=strict)
     except Unsupported as exc:
         return Decision("unknown", f"outside the exact method: {exc}")
-    dec = Decision("proved", "", gap_bounds=[f"{lab}: gap >= {sp.sstr(L)}" for L, _, lab in prep.gap_bounds])
+    dec = Decision("proved", "", gap_bounds=[f"{lab}: gap >= {sstr(L)}" for L, _, lab in prep.gap_bounds])
     for label, m in claim.margins.items():
         simp = m if m.has(sp.Max, sp.Min) else sp.expand(m)
-        dec.simplified[label] = sp.sstr(simp)
+        dec.simplified[label] = sstr(simp)
         dec.exprs[label] = simp
     unknown_reason = ""
     for label, clauses in prep.margins.items():
@@ -358,10 +448,11 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
     zs = tuple(sp.Dummy(f"z{j}") for j in range(len(atoms)))
     allsyms = syms + zs
     rep = dict(zip(atoms, zs, strict=True))
-    qclauses = [[(_qpoly(d.expr.xreplace(rep), allsyms), d.strict, d.expr) for d in cl] for cl in clauses]
-    composers = {id(q): _Composer(q, n) for qcl in qclauses for q, _, _ in qcl if len(q.terms) and q.n > n}
+    qclauses = [[(_qpoly_atoms(d.expr, syms, tuple(atoms), rep, allsyms), d.strict, d.expr) for d in cl]
+                for cl in clauses]
+    composers = [[_Composer(q, n) if len(q.terms) and q.n > n else None for q, _, _ in qcl] for qcl in qclauses]
     atom_args = [[_qpoly(a, syms) for a in atom.args] for atom in atoms]
-    atom_strs = [[sp.sstr(a) for a in atom.args] for atom in atoms]
+    atom_strs = [[sstr(a) for a in atom.args] for atom in atoms]
     used: set[int] = set()
     for qcl in qclauses:
         for q, _, _ in qcl:
@@ -370,16 +461,17 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
     order = [j for j in range(len(atoms)) if j in used]
     outcome = "proved"
 
-    def leaf(region: Region, choice: dict[int, QPoly], pieces: list[str]) -> str:
+    def leaf(region: Region, choice: dict[int, int], pieces: list[str]) -> str:
         nonlocal outcome
         dec.n_leaves += 1
         if dec.n_leaves > max_leaves:
             raise Unsupported(f"more than {max_leaves} pieces")
-        subs = {n + j: p for j, p in choice.items()}
+        subs = {n + j: atom_args[j][i] for j, i in choice.items()}
+        which = {n + j: i for j, i in choice.items()}
         result = "proved"
-        for cl in qclauses:
-            polys = [(composers[id(q)].compose(subs) if id(q) in composers else QPoly(n, dict(q.terms)), s)
-                     for q, s, _ in cl]
+        for cl, comps in zip(qclauses, composers, strict=True):
+            polys = [(comp.compose(subs, which) if comp is not None else QPoly(n, dict(q.terms)), s)
+                     for (q, s, _), comp in zip(cl, comps, strict=True)]
             r = _clause(label, region, polys, pieces, prep, dec)
             if r == "violated":
                 return "violated"
@@ -387,7 +479,15 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
                 result = "unknown"
         return result
 
-    def dfs(k: int, region: Region, choice: dict[int, QPoly], pieces: list[str]) -> str:
+    atom_lins: dict[int, list[list[Linear]]] = {}  # per atom, per branch i: "arg i is the largest/least" pieces
+    for j in order:
+        is_max = isinstance(atoms[j], sp.Max)
+        args = atom_args[j]
+        atom_lins[j] = [[(_sub(ai, ak) if is_max else _sub(ak, ai)).as_linear(
+                            f"{atom_strs[j][i]} {'>=' if is_max else '<='} {atom_strs[j][kk]}")
+                         for kk, ak in enumerate(args) if kk != i] for i, ai in enumerate(args)]
+
+    def dfs(k: int, region: Region, choice: dict[int, int], pieces: list[str]) -> str:
         if k == len(order):
             return leaf(region, choice, pieces)
         j = order[k]
@@ -398,12 +498,7 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
             reg = region
             extra: list[str] = []
             empty = False
-            for kk, ak in enumerate(args):
-                if kk == i:
-                    continue
-                diff = _sub(ai, ak) if isinstance(atom, sp.Max) else _sub(ak, ai)
-                lin = diff.as_linear(f"{atom_strs[j][i]} {'>=' if isinstance(atom, sp.Max) else '<='} "
-                                     f"{atom_strs[j][kk]}")
+            for lin in atom_lins[j][i]:
                 lo = reg.lp_min(lin)
                 if lo is None:
                     empty = True
@@ -417,7 +512,7 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
                     break
             if empty:
                 continue
-            r = dfs(k + 1, reg, {**choice, j: ai}, pieces + extra)
+            r = dfs(k + 1, reg, {**choice, j: i}, pieces + extra)
             if r == "violated":
                 return "violated"
             if r == "unknown":
@@ -491,11 +586,12 @@ def _clause(label: str, region: Region, polys: list[tuple[QPoly, bool]], pieces:
 def _fmt(q: QPoly, names: tuple[str, ...]) -> str:
     """A readable form of a polynomial, without sympy (fast)."""
     parts = []
-    for mono, c in sorted(q.terms.items(), reverse=True):
+    for mono, c in sorted(q.qterms().items(), reverse=True):
         if c == 0:
             continue
         var = "*".join(f"{n}^{e}" if e > 1 else n for n, e in zip(names, mono, strict=True) if e)
-        parts.append(f"{_fs(c)}{'*' + var if var else ''}")
+        text = str(c.p) if c.q == 1 else f"{c.p}/{c.q}"
+        parts.append(f"{text}{'*' + var if var else ''}")
     return " + ".join(parts) or "0"
 
 

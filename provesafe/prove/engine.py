@@ -19,6 +19,8 @@ from ..errors import DimensionError, ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation, readings
 from ..params import Params, fstr
 from ..protocol import Protocol
+from ..buildcache import protocol_key
+from ..symfast import fast_minmax
 from ..verdict import EngineResult, ObligationResult, Verdict
 from ..vocabulary import SPEED, SYMBOLS
 from . import memo, special
@@ -33,22 +35,21 @@ def _fp(parts: list[Part], params: Params) -> tuple[Any, ...]:
     return tuple(claim_key(memo.substituted(p.claim, params.subs(p.cls))) for p in parts)
 
 
-_BUILDS: dict[tuple[Any, ...], tuple[Protocol, list[Part]]] = {}
+_BUILDS: dict[tuple[Any, ...], list[Part]] = {}
 
 
 def build_parts(spec: Spec, protocol: Protocol, params: Params, interp: Interpretation) -> list[Part]:
-    """``spec.build(protocol, params, interp)``, remembered: the builders read the interpretation only
-    through ``Interpretation.get``, so the key is the full (defaulted) reading."""
-    from ..interpretations import AMBIGUITIES
+    """``spec.build(protocol, params, interp)``, remembered by content: the protocol's definition hash,
+    the parameter values and the full (defaulted) reading (the builders read the interpretation only
+    through ``Interpretation.get``)."""
     assert spec.build is not None
-    key = (spec.id, id(protocol), params, tuple(interp.get(a) for a in sorted(AMBIGUITIES)))
+    key = (spec.id, protocol_key(protocol), params, memo.interp_key(interp))
     got = _BUILDS.get(key)
-    if got is None or got[0] is not protocol:
+    if got is None:
         if len(_BUILDS) > 4000:
             _BUILDS.clear()
-        got = (protocol, spec.build(protocol, params, interp))
-        _BUILDS[key] = got
-    return got[1]
+        got = _BUILDS[key] = spec.build(protocol, params, interp)
+    return got
 
 
 def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpretation | None = None) -> list[str]:
@@ -171,7 +172,7 @@ def evidence_of(records: list[dict[str, Any]]) -> dict[str, Any]:
                     "minimum": None if dec.min_value is None else fstr(dec.min_value),
                     "minimum_at": None if dec.min_where is None else _point_strs(dec.min_where),
                     "gap_bounds": dec.gap_bounds, "margins": dec.simplified,
-                    "constraints": [f"{b.label}: {sp.sstr(b.expr)} {'>' if b.strict else '>='} 0"
+                    "constraints": [f"{b.label}: {memo.sstr(b.expr)} {'>' if b.strict else '>='} 0"
                                     for b in r["claim"].constraints],
                     "leaves": [{"margin": lf.margin, "pieces": lf.pieces, "status": lf.status,
                                 "minimum": None if lf.minimum is None else fstr(lf.minimum),
@@ -231,7 +232,8 @@ def obligation_results(oid: str, protocol: Protocol, params: Params,
 
 
 def _task(args: tuple[str, Protocol, Params, Interpretation | None]) -> list[ObligationResult]:
-    return obligation_results(*args)
+    with fast_minmax():
+        return obligation_results(*args)
 
 
 def _parallel(ids: list[str], protocol: Protocol, params: Params, interpretation: Interpretation | None,
@@ -263,15 +265,16 @@ def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation
     result = EngineResult("prove", protocol.id, protocol.hash(), params.to_dict(),
                           meta={"mode": "symbolic" if symbolic else "exact"})
     t0 = time.perf_counter()
-    if symbolic:
-        from . import symbolic as S
-        for oid in ids:
-            result.results.extend(S.run_symbolic(SPECS[oid], protocol, params, interpretation))
-    elif jobs > 1 and len(ids) > 1:
-        for rs in _parallel(ids, protocol, params, interpretation, jobs):
-            result.results.extend(rs)
-    else:
-        for oid in ids:
-            result.results.extend(obligation_results(oid, protocol, params, interpretation))
+    with fast_minmax():
+        if symbolic:
+            from . import symbolic as S
+            for oid in ids:
+                result.results.extend(S.run_symbolic(SPECS[oid], protocol, params, interpretation))
+        elif jobs > 1 and len(ids) > 1:
+            for rs in _parallel(ids, protocol, params, interpretation, jobs):
+                result.results.extend(rs)
+        else:
+            for oid in ids:
+                result.results.extend(obligation_results(oid, protocol, params, interpretation))
     result.meta["seconds"] = round(time.perf_counter() - t0, 3)
     return result

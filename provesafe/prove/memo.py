@@ -6,7 +6,7 @@ run. The claims of different obligations and readings share most of their subtre
 same speeds, the same braking plan), so ``xreplace`` here remembers the result for every subtree
 and rule. It follows ``sympy.Basic._xreplace`` node for node (same ``changed`` flag, same
 ``func(*args)`` rebuild), so the expressions are identical to ``expr.xreplace(rule)``.
-``cached`` remembers the pure claim/expression builders per (protocol, rule, full reading).
+``cached`` remembers the pure claim/expression builders by content (``provesafe.buildcache``).
 """
 
 from __future__ import annotations
@@ -16,18 +16,22 @@ from typing import Any, TypeVar
 
 import sympy as sp
 from sympy.core.basic import Basic
+from sympy.printing.str import StrPrinter
 
+from .. import buildcache
 from ..claims import Bound, Claim
 from ..interpretations import AMBIGUITIES, Interpretation
 from ..protocol import Protocol
 
+T = TypeVar("T")
 _BASIC_XREPLACE = Basic._xreplace
-_MEMO: dict[tuple[tuple[Any, Any], ...], dict[Basic, tuple[Basic, bool]]] = {}
+_MEMO: dict[frozenset[tuple[Any, Any]], dict[Basic, tuple[Basic, bool]]] = {}
 _LIMIT = 200000
 
 
-def _rule_key(rule: dict[sp.Basic, sp.Basic]) -> tuple[tuple[Any, Any], ...]:
-    return tuple(sorted(rule.items(), key=lambda kv: sp.srepr(kv[0])))
+def _rule_key(rule: dict[sp.Basic, sp.Basic]) -> frozenset[tuple[Any, Any]]:
+    """The rule's content (sympy objects hash and compare structurally)."""
+    return frozenset(rule.items())
 
 
 def _xr(e: Basic, rule: dict[sp.Basic, sp.Basic], memo: dict[Basic, tuple[Basic, bool]]) -> tuple[Basic, bool]:
@@ -95,28 +99,36 @@ def interp_key(interp: Interpretation | None) -> tuple[str, ...]:
     return tuple(interp.get(a) for a in sorted(AMBIGUITIES))
 
 
-def _freeze(x: Any) -> Any:
-    if isinstance(x, list):
-        return ("list", tuple(_freeze(y) for y in x))
-    if isinstance(x, dict):
-        return ("dict", tuple(sorted((k, _freeze(v)) for k, v in x.items())))
-    return x
-
-
-_CALLS: dict[tuple[Any, ...], tuple[object, Any]] = {}
-
-T = TypeVar("T")
-
-
 def cached(fn: Callable[..., T], protocol: Protocol, key: str, interp: Interpretation | None, *args: Any,
            **kw: Any) -> T:
-    """``fn(protocol, key, interp, *args, **kw)`` remembered (a pure builder of sympy expressions/claims
-    from ``provesafe.claims`` or the protocol). The result is shared: callers must not mutate it."""
-    k = (fn.__module__, fn.__qualname__, id(protocol), key, interp_key(interp), _freeze(args), _freeze(kw))
-    got = _CALLS.get(k)
-    if got is None or got[0] is not protocol:
-        if len(_CALLS) > 20000:
-            _CALLS.clear()
-        got = (protocol, fn(protocol, key, interp, *args, **kw))
-        _CALLS[k] = got
-    return got[1]  # type: ignore[return-value]
+    """``fn(protocol, key, interp, *args, **kw)`` remembered by content (``provesafe.buildcache``: the
+    protocol's definition hash and the options of the ambiguities the builder read). The result is
+    shared: callers must not mutate it."""
+    return buildcache.cached(fn, protocol, key, interp, *args, **kw)
+
+
+_STR: dict[Basic, str] = {}
+
+
+class _MemoStrPrinter(StrPrinter):
+    """sympy's ``StrPrinter`` (default settings) remembering the text of every subexpression.
+
+    The text of a node does not depend on where it is printed, except for a ``Float`` (``full_prec``
+    'auto' strips zeros below the top level), so Floats are never remembered; equal expressions get
+    the text ``sympy.sstr`` gives them."""
+
+    def _print(self, expr: Any, **kwargs: Any) -> str:
+        if kwargs or not isinstance(expr, Basic) or isinstance(expr, sp.Float):
+            return str(super()._print(expr, **kwargs))
+        got = _STR.get(expr)
+        if got is None:
+            got = str(super()._print(expr))
+            if len(_STR) > _LIMIT:
+                _STR.clear()
+            _STR[expr] = got
+        return got
+
+
+def sstr(expr: sp.Basic) -> str:
+    """``sympy.sstr(expr)``, with the text of shared subexpressions remembered (identical output)."""
+    return str(_MemoStrPrinter().doprint(expr))

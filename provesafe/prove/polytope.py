@@ -36,6 +36,37 @@ class Unsupported(Exception):
     """The input is outside what the exact method handles (degree > 2, unbounded region)."""
 
 
+class _Key:
+    """A hashable tuple whose hash is computed once (tuples of Fractions rehash on every lookup)."""
+
+    __slots__ = ("hash", "items")
+
+    def __init__(self, items: tuple[object, ...], hashed: int | None = None) -> None:
+        self.items = items
+        self.hash = hash(items) if hashed is None else hashed
+
+    def __hash__(self) -> int:
+        return self.hash
+
+    def __eq__(self, other: object) -> bool:
+        return self is other or (isinstance(other, _Key) and self.hash == other.hash and self.items == other.items)
+
+
+_GEOMETRIES: dict[_Key, _Key] = {}
+
+
+def _geometry_key(coef: Vec, const: Fraction) -> _Key:
+    """The interned key of a constraint's (coef, const): equal geometries share one object, so cache
+    lookups by tuples of them compare by identity."""
+    key = _Key((coef, const), hash(tuple((c.numerator, c.denominator) for c in (*coef, const))))
+    got = _GEOMETRIES.get(key)
+    if got is None:
+        if len(_GEOMETRIES) > 200000:
+            _GEOMETRIES.clear()
+        got = _GEOMETRIES[key] = key
+    return got
+
+
 @dataclass(frozen=True)
 class Linear:
     """The constraint ``coef . x + const >= 0`` with a label for the proofs."""
@@ -44,20 +75,62 @@ class Linear:
     const: Fraction
     label: str = ""
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_geometry", _geometry_key(self.coef, self.const))
+        object.__setattr__(self, "_hash", hash((self._geometry, self.label)))
+
+    def __hash__(self) -> int:
+        return self._hash  # type: ignore[attr-defined,no-any-return]
+
+    @property
+    def geometry(self) -> _Key:
+        """(coef, const) without the label: what the polytope depends on (hash computed once)."""
+        return self._geometry  # type: ignore[attr-defined,no-any-return]
+
     def value(self, x: Sequence[Fraction]) -> Fraction:
         return sum((c * xi for c, xi in zip(self.coef, x, strict=True)), self.const)
 
 
-@dataclass
 class QPoly:
-    """A polynomial in n variables as {exponent tuple: coefficient} (exact)."""
+    """A polynomial in n variables as {exponent tuple: coefficient} (exact).
 
-    n: int
-    terms: dict[Monomial, Fraction]
+    ``terms`` holds ``Fraction`` coefficients, ``qterms()`` the same in python-flint's ``fmpq``; either
+    may be given, the other is converted on first use (the engine's inner loops work in fmpq)."""
+
+    __slots__ = ("_q", "_terms", "n")
+
+    def __init__(self, n: int, terms: dict[Monomial, Fraction] | None = None, *,
+                 qterms: dict[Monomial, fmpq] | None = None) -> None:
+        self.n = n
+        self._terms = terms if terms is not None or qterms is not None else {}
+        self._q = qterms
+
+    @property
+    def terms(self) -> dict[Monomial, Fraction]:
+        if self._terms is None:
+            assert self._q is not None
+            self._terms = {m: _f(c) for m, c in self._q.items()}
+        return self._terms
+
+    def qterms(self) -> dict[Monomial, fmpq]:
+        """The terms with fmpq coefficients."""
+        if self._q is None:
+            self._q = {m: _q(c) for m, c in self.terms.items()}
+        return self._q
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, QPoly) and (self.n, self.terms) == (other.n, other.terms)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"QPoly(n={self.n}, terms={self.terms!r})"
 
     @property
     def degree(self) -> int:
-        return max((sum(m) for m, c in self.terms.items() if c != 0), default=0)
+        items = self._q if self._terms is None else self._terms
+        assert items is not None
+        return max((sum(m) for m, c in items.items() if c != 0), default=0)
 
     def value(self, x: Sequence[Fraction]) -> Fraction:
         total = Fraction(0)
@@ -86,12 +159,16 @@ class QPoly:
 
     def gradient_system(self) -> tuple[list[list[Fraction]], list[Fraction]]:
         """(H, g) with grad f(x) = H x + g (degree <= 2)."""
+        H, g = self._gradient_q()
+        return [[_f(x) for x in row] for row in H], [_f(x) for x in g]
+
+    def _gradient_q(self) -> tuple[list[list[fmpq]], list[fmpq]]:
         if self.degree > 2:
             raise Unsupported(f"degree {self.degree} > 2")
         n = self.n
-        H = [[Fraction(0)] * n for _ in range(n)]
-        g = [Fraction(0)] * n
-        for mono, c in self.terms.items():
+        H = [[_ZERO] * n for _ in range(n)]
+        g = [_ZERO] * n
+        for mono, c in self.qterms().items():
             if c == 0:
                 continue
             idx = [i for i, e in enumerate(mono) for _ in range(e)]
@@ -148,7 +225,7 @@ class _QPolyQ:
     __slots__ = ("terms",)
 
     def __init__(self, f: QPoly) -> None:
-        self.terms = [(_q(c), [(i, e) for i, e in enumerate(m) if e]) for m, c in f.terms.items() if c != 0]
+        self.terms = [(c, [(i, e) for i, e in enumerate(m) if e]) for m, c in f.qterms().items() if c != 0]
 
     def value(self, x: Sequence[fmpq]) -> fmpq:
         total = _ZERO
@@ -166,7 +243,7 @@ class Vertex:
     active: frozenset[int]
 
 
-_VERTS: dict[tuple[Linear, ...], tuple[list[Vertex], list[QVec]]] = {}
+_VERTS: dict[tuple[_Key, ...], tuple[list[Vertex], list[QVec]]] = {}
 _BOUNDED: dict[tuple[Vec, ...], bool] = {}
 _CACHE_LIMIT = 100000
 
@@ -180,9 +257,15 @@ class Region:
     _vertices: list[Vertex] | None = field(default=None, repr=False)
     _qverts: list[QVec] | None = field(default=None, repr=False)
     _rows: tuple[list[QVec], list[fmpq]] | None = field(default=None, repr=False)
+    _parent: Region | None = field(default=None, repr=False)
 
     def with_constraint(self, c: Linear) -> Region:
-        return Region(self.n, (*self.constraints, c))
+        """The region with *c* added (its vertices are found from this region's, see ``_enumerate``)."""
+        return Region(self.n, (*self.constraints, c), _parent=self)
+
+    def geometry(self) -> tuple[_Key, ...]:
+        """The constraints without their labels (what vertices, faces and minima depend on)."""
+        return tuple(c.geometry for c in self.constraints)
 
     def qrows(self) -> tuple[list[QVec], list[fmpq]]:
         """The constraints as fmpq rows and constants."""
@@ -213,24 +296,65 @@ class Region:
         return self._qverts
 
     def _enumerate(self) -> None:
-        got = _VERTS.get(self.constraints)
+        key = self.geometry()
+        got = _VERTS.get(key)
         if got is None:
-            got = self._enumerate_fresh()
+            parent = self._parent
+            if (parent is not None and len(parent.constraints) + 1 == len(self.constraints)
+                    and parent.constraints == self.constraints[:-1]):
+                got = self._enumerate_from(parent)
+            else:
+                got = self._enumerate_fresh()
             if len(_VERTS) > _CACHE_LIMIT:
                 _VERTS.clear()
-            _VERTS[self.constraints] = got
+            _VERTS[key] = got
         self._vertices, self._qverts = got
+        self._parent = None
 
     def _enumerate_fresh(self) -> tuple[list[Vertex], list[QVec]]:
-        found: dict[QVec, frozenset[int]] = {}
         rows, consts = self.qrows()
         m = len(rows)
-        seen: set[QVec] = set()
+        points: set[QVec] = set()
         for subset in itertools.combinations(range(m), self.n):
             x = _solve_q([rows[i] for i in subset], [-consts[i] for i in subset])
-            if x is None or x in seen:
-                continue
-            seen.add(x)
+            if x is not None:
+                points.add(x)
+        return self._vertex_list(points)
+
+    def _enumerate_from(self, parent: Region) -> tuple[list[Vertex], list[QVec]]:
+        """The vertices of parent ∩ {c >= 0} (c: the last constraint) from the parent's vertices.
+
+        A vertex of the new polytope is a vertex of the parent with c >= 0, or a point with c = 0 on an
+        edge [v1, v2] of the parent (n independent tight constraints, one of them c, and the parent's
+        tight ones of rank n - 1; were c = 0 on the whole edge the point would not be a vertex), with
+        c(v1) > 0 for one end. The edge's n - 1 constraints are tight at v1, so the candidates are c
+        together with every (n - 1)-subset of the constraints tight at a parent vertex with c > 0. The
+        set found is the set ``_enumerate_fresh`` finds (every feasible point with n independent tight
+        constraints), so the result is the same."""
+        rows, consts = self.qrows()
+        row, const = rows[-1], consts[-1]
+        points: set[QVec] = set()
+        subsets: set[tuple[int, ...]] = set()
+        for vert, q in zip(parent.vertices(), parent.qvertices(), strict=True):
+            val = _dot(row, q) + const
+            if val >= 0:
+                points.add(q)
+            if val > 0:
+                subsets.update(itertools.combinations(sorted(vert.active), self.n - 1))
+        last = len(rows) - 1
+        for subset in sorted(subsets):
+            idx = (*subset, last)
+            x = _solve_q([rows[i] for i in idx], [-consts[i] for i in idx])
+            if x is not None:
+                points.add(x)
+        return self._vertex_list(points)
+
+    def _vertex_list(self, points: set[QVec]) -> tuple[list[Vertex], list[QVec]]:
+        """The feasible *points* (sorted) with the constraints tight at each."""
+        rows, consts = self.qrows()
+        m = len(rows)
+        found: dict[QVec, frozenset[int]] = {}
+        for x in points:
             vals = [_dot(rows[i], x) + consts[i] for i in range(m)]
             if all(v >= 0 for v in vals):
                 found[x] = frozenset(i for i, v in enumerate(vals) if v == 0)
@@ -286,12 +410,13 @@ class Minimum:
     candidates: int
 
 
-_FACES: dict[tuple[Linear, ...], list[list[int]]] = {}
+_FACES: dict[tuple[_Key, ...], list[list[int]]] = {}
 
 
 def _faces(region: Region) -> list[list[int]]:
     """Every subset S (|S| < n) of the constraints tight at some vertex, in the order (|S|, S)."""
-    got = _FACES.get(region.constraints)
+    key = region.geometry()
+    got = _FACES.get(key)
     if got is None:
         n = region.n
         faces: set[frozenset[int]] = set()
@@ -303,12 +428,28 @@ def _faces(region: Region) -> list[list[int]]:
         got = [sorted(s) for s in sorted(faces, key=lambda s: (len(s), sorted(s)))]
         if len(_FACES) > _CACHE_LIMIT:
             _FACES.clear()
-        _FACES[region.constraints] = got
+        _FACES[key] = got
     return got
 
 
+_MINIMA: dict[tuple[_Key, tuple[_Key, ...]], Minimum | None] = {}
+
+
 def minimise(f: QPoly, region: Region) -> Minimum | None:
-    """Exact minimum of *f* (degree <= 2) over the bounded *region*; None if the region is empty."""
+    """Exact minimum of *f* (degree <= 2) over the bounded *region*; None if the region is empty.
+
+    Remembered per (f, the region's constraints without labels): the result depends on nothing else."""
+    key = (_Key(tuple(sorted((m, c) for m, c in f.qterms().items() if c != 0))), region.geometry())
+    if key in _MINIMA:
+        return _MINIMA[key]
+    got = _minimise(f, region)
+    if len(_MINIMA) > _CACHE_LIMIT:
+        _MINIMA.clear()
+    _MINIMA[key] = got
+    return got
+
+
+def _minimise(f: QPoly, region: Region) -> Minimum | None:
     qverts = region.qvertices()
     if not qverts:
         return None
@@ -320,14 +461,19 @@ def minimise(f: QPoly, region: Region) -> Minimum | None:
         count += 1
         if best is None or val < best[0]:
             best = (val, pt)
-    if f.degree >= 1:
-        Hf, gf = f.gradient_system()
-        H = [[_q(x) for x in row] for row in Hf]
-        g = [_q(x) for x in gf]
+    # A linear f has H = 0: the KKT matrix [[0, -A_S^T], [A_S, 0]] of a face with |S| < n has rank
+    # <= 2|S| < n + |S|, so it is singular on every face and only the vertices are candidates.
+    if f.degree >= 2:
+        H, g = f._gradient_q()
         n = region.n
         rows, consts = region.qrows()
+        # The KKT matrix of face S is nonsingular only if Z^T H Z is (Z: a basis of {x : A_S x = 0}, of
+        # dimension >= n - |S|), which needs n - |S| <= rank H: smaller faces are skipped (all singular).
+        least = n - fmpq_mat(n, n, [x for row in H for x in row]).rank()
         for S in _faces(region):
             m = len(S)
+            if m < least:
+                continue
             # [H  -A^T] [x]   [-g]
             # [A   0  ] [l] = [-b]
             A = [[*H[i], *(-rows[s][i] for s in S)] for i in range(n)]

@@ -16,6 +16,7 @@ from typing import Any
 
 import sympy as sp
 
+from ..buildcache import protocol_key
 from ..compile import exact_function
 from ..interpretations import AMBIGUITIES, Interpretation
 from ..kinematics import speed_bounds, step_1d
@@ -52,18 +53,18 @@ def _value(expr: sp.Expr, params: Params, cls: str, **slots: Fraction) -> Fracti
     return out
 
 
-_EXPRS: dict[tuple[Any, ...], tuple[Protocol, Any]] = {}
+_EXPRS: dict[tuple[Any, ...], Any] = {}
 
 
 def _remember(protocol: Protocol, key: tuple[Any, ...], make: Any) -> Any:
-    """The protocol's expression for *key*, built once (the protocol's definitions are immutable)."""
-    got = _EXPRS.get(key)
-    if got is None or got[0] is not protocol:
+    """The protocol's expression for *key*, built once per protocol definition (its content hash)."""
+    full = (protocol_key(protocol), *key)
+    got = _EXPRS.get(full)
+    if got is None:
         if len(_EXPRS) > 20000:
             _EXPRS.clear()
-        got = (protocol, make())
-        _EXPRS[key] = got
-    return got[1]
+        got = _EXPRS[full] = make()
+    return got
 
 
 def _reading(interp: Interpretation) -> tuple[str, ...]:
@@ -71,12 +72,12 @@ def _reading(interp: Interpretation) -> tuple[str, ...]:
 
 
 def _rule_expr(protocol: Protocol, interp: Interpretation, rule_key: str) -> sp.Expr:
-    return _remember(protocol, ("rule", id(protocol), rule_key, _reading(interp)),
+    return _remember(protocol, ("rule", rule_key, _reading(interp)),
                      lambda: protocol.rule_distance(rule_key, interp))
 
 
 def _distance_expr(protocol: Protocol, interp: Interpretation, name: str) -> sp.Expr:
-    return _remember(protocol, ("distance", id(protocol), name, _reading(interp)),
+    return _remember(protocol, ("distance", name, _reading(interp)),
                      lambda: protocol.distance(name, interp).expr)
 
 
@@ -87,7 +88,7 @@ def _prediction_exprs(protocol: Protocol, interp: Interpretation, params: Params
         a = _accel(params, protocol.prediction_accel(protocol.rule(rule_key).a, interp))
         sub = {SYM["a"]: sp.Rational(a.numerator, a.denominator), K: sp.Integer(k)}
         return speed.xreplace(sub), advance.xreplace(sub)
-    return _remember(protocol, ("prediction", id(protocol), rule_key, _reading(interp), params, k), make)
+    return _remember(protocol, ("prediction", rule_key, _reading(interp), params, k), make)
 
 
 def rule_distance(protocol: Protocol, interp: Interpretation, params: Params, rule_key: str, v: Fraction,

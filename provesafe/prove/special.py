@@ -70,16 +70,15 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
     h, N, vc = params.h, params.horizon, params.iv
     subs = params.subs("iv")
     names = ["v", "vL", "gap"]
-    from ..compile import exact_function
     vmax = vc.v_max
     plan_syms = [sp.Symbol(f"p{k}", real=True) for k in range(N)]
     hm = cached(C.horizon_margins, protocol, rk, interp, N, plan=plan_syms)
-    # evaluated with the parameters as arguments (exact, the same values as after substitution)
-    pnames = [str(sym) for sym in subs]
-    pvals = [Fraction(int(x.p), int(x.q)) for x in subs.values()]
-    hm_fn = {k: exact_function(m, [*names, *map(str, plan_syms), *pnames]) for k, m in hm.items()}
+    # the parameters substituted first (smaller trees to evaluate; exact, so the same values)
+    hm_sub = [xreplace(m, subs) for m in hm.values()]
     bf = cached(C.braking_feasible, protocol, rk, interp, N)
-    bf_fn = [exact_function(xreplace(m, subs), names) for m in bf.margins.values()]
+    bf_sub = [xreplace(m, subs) for m in bf.margins.values()]
+    hm_all = _evaluator(hm_sub, [*names, *map(str, plan_syms)])
+    bf_all = _evaluator(bf_sub, names)
     checked = 0
     evidence: dict[str, Any] = {"extremality_lemma": mono.summary(),
                                 "method": "exact search over rational states with the smallest feasible gap"}
@@ -89,11 +88,11 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
         for uu, ww in itertools.product(sorted({own.lower, own.upper}), sorted({lead.lower, lead.upper})):
             plan = [uu, *R.braking_speeds(uu, a, params, "iv", N - 1)]
             # smallest gap with the plan (u, then maximal braking) feasible at t (claims' margins)
-            lows = [-Fraction(hm_fn[k](vv, vl, 0, *plan, *pvals)) for k in hm_fn]
+            lows = [-x for x in hm_all(vv, vl, 0, *plan)]
             g = max(lows)
             checked += 1
             g1 = g + (ww - uu) * h
-            if min(Fraction(f(uu, ww, g1)) for f in bf_fn) >= 0:  # claims' margins: braking feasible at t+h
+            if min(bf_all(uu, ww, g1)) >= 0:  # claims' margins: braking feasible at t+h
                 continue
             nxt = R.horizon(protocol, interp, params, rk, uu, ww, g1)  # independent replay
             if not nxt.violated:
@@ -115,6 +114,18 @@ def _recursive(protocol: Protocol, params: Params, interp: Interpretation) -> tu
     evidence["states_checked"] = checked
     return (Verdict.UNKNOWN, f"no counterexample among {checked} exact states (worst gap); the exact method does not "
             "cover the N-fold disjunction of the feasibility hypothesis", evidence, None, True)
+
+
+def _evaluator(exprs: list[sp.Expr], names: list[str]) -> Any:
+    """Exact values of all *exprs* at a point (one shared program; ``exact_function`` where it does not apply)."""
+    from ..compile import exact_function
+    from .exacteval import Batch
+
+    batch = Batch.compile(exprs, names)
+    if batch is not None:
+        return batch.values
+    fns = [exact_function(e, names) for e in exprs]
+    return lambda *args: [Fraction(f(*args)) for f in fns]  # type: ignore[arg-type]
 
 
 # -- Lemma 2 -----------------------------------------------------------------------------------------

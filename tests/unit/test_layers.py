@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2] / "provesafe"
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("model", ("_version", "errors", "vocabulary", "ball", "parallel", "interpretations", "dims", "expr", "compile",
                "kinematics", "params", "verdict", "distances", "protocol", "protocols", "variant", "catalog",
-               "claims", "setting", "safeio", "domain")),
+               "claims", "setting", "safeio", "domain", "buildcache", "symfast")),
     ("mpc", ("mpc",)),
     ("engines", ("prove", "certify", "sim")),
     ("search", ("hunt",)),
