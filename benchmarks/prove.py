@@ -2,9 +2,14 @@
 beside z3 deciding the same claims (when z3-solver is installed).
 
 Per obligation: one process, obligations in the default order (caches shared as in a full run).
-Then the whole run in a fresh state with 1 and with 2 worker processes (``run_prove(jobs=...)``).
+Then the whole run in a fresh state with 1 and with 2 worker processes (``run_prove(jobs=...)``), and the
+command ``provesafe prove`` itself (a fresh interpreter, imports included). With ``--baseline REV`` the same
+whole runs are timed, in the same run, on the tree of git revision REV (exported to a temporary folder), and
+the verdicts of both trees are compared (``benchmarks/verdicts_same.py``). The machine's load average is
+recorded before and after.
 
-Run: PYTHONPATH=. python benchmarks/prove.py [--no-z3]  (writes benchmarks/results/prove.json)
+Run: PYTHONPATH=. python benchmarks/prove.py [--no-z3] [--no-per-obligation] [--baseline REV]
+(writes benchmarks/results/prove.json)
 """
 
 from __future__ import annotations
@@ -24,24 +29,76 @@ from provesafe.prove import SPECS, memo, run_prove, z3check
 from provesafe.prove.engine import build_parts, effective_deps
 from provesafe.verdict import write_json_atomic
 
+ROOT = Path(__file__).resolve().parents[1]
 
-def _whole_run(jobs: int) -> float:
-    """Wall time [s] of the whole run in a fresh interpreter (no warm caches)."""
-    code = ("import time; from provesafe.params import load_params; from provesafe.catalog import get_protocol; "
-            "from provesafe.prove import run_prove; t = time.perf_counter(); "
-            f"run_prove(get_protocol('lmk'), load_params('paper'), jobs={jobs}); print(time.perf_counter() - t)")
-    root = Path(__file__).resolve().parents[1]
+
+def _whole_run(jobs: int, root: Path = ROOT) -> dict[str, float]:
+    """Wall and CPU time [s] of the whole run in a fresh interpreter (no warm caches), on the tree *root*."""
+    code = ("import time, resource; from provesafe.params import load_params; "
+            "from provesafe.catalog import get_protocol; from provesafe.prove import run_prove; "
+            "t = time.perf_counter(); c = time.process_time(); "
+            f"run_prove(get_protocol('lmk'), load_params('paper'), jobs={jobs}); "
+            "ch = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "print(time.perf_counter() - t, time.process_time() - c + ch.ru_utime + ch.ru_stime)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root,
                          env={**os.environ, "PYTHONPATH": str(root)})
-    return float(out.stdout.strip().splitlines()[-1])
+    wall, cpu = out.stdout.strip().splitlines()[-1].split()
+    return {"wall_s": round(float(wall), 2), "cpu_s": round(float(cpu), 2)}
+
+
+def _command(jobs: int, root: Path, dest: Path) -> float:
+    """Wall time [s] of ``provesafe prove --format json --workers JOBS`` (imports included); output in *dest*."""
+    t = time.perf_counter()
+    with dest.open("w") as fh:
+        subprocess.run([sys.executable, "-c", "import sys; from provesafe.cli import main; sys.exit(main())",
+                        "prove", "--format", "json", "--workers", str(jobs)], stdout=fh, check=False, cwd=root,
+                       env={**os.environ, "PYTHONPATH": str(root)})
+    return round(time.perf_counter() - t, 2)
+
+
+def _export(rev: str, dest: Path) -> Path:
+    """The tree of git revision *rev* exported into *dest* (no checkout of the work tree is touched)."""
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest
+
+
+def whole_runs(baseline: str | None) -> dict[str, Any]:
+    """The whole runs of this tree (and of *baseline*'s, side by side), with the command's verdicts compared."""
+    import tempfile
+
+    out: dict[str, Any] = {"load_before": os.getloadavg()}
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"this tree": ROOT}
+        if baseline:
+            (Path(tmp) / "base").mkdir()
+            trees[f"baseline {baseline}"] = _export(baseline, Path(tmp) / "base")
+        for name, root in trees.items():
+            rec: dict[str, Any] = {}
+            for j in (1, 2):
+                rec[f"run_prove_{j}_worker"] = _whole_run(j, root)
+                rec[f"command_{j}_worker_wall_s"] = _command(j, root, Path(tmp) / f"{len(out)}-{j}.json")
+            out[name] = rec
+            print(f"{name:24s} " + ", ".join(f"{k} {v}" for k, v in rec.items()))
+        if baseline:
+            same = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "verdicts_same.py"),
+                                   str(Path(tmp) / "2-1.json"), str(Path(tmp) / "1-1.json")],
+                                  capture_output=True, text=True, check=False)
+            out["verdicts_identical_to_baseline"] = same.returncode == 0
+            out["verdicts_check"] = same.stdout.strip().splitlines()[-1]
+            print("verdicts vs baseline:", out["verdicts_check"])
+    out["load_after"] = os.getloadavg()
+    return out
 
 
 def main() -> None:
     use_z3 = "--no-z3" not in sys.argv
+    baseline = sys.argv[sys.argv.index("--baseline") + 1] if "--baseline" in sys.argv else None
     protocol, params = get_protocol("lmk"), load_params("paper")
     rows: list[dict[str, Any]] = []
     t_all = time.perf_counter()
-    for oid, spec in SPECS.items():
+    load0 = os.getloadavg()
+    for oid, spec in ({} if "--no-per-obligation" in sys.argv else SPECS).items():
         t0 = time.perf_counter()
         res = run_prove(protocol, params, obligations=[oid])
         dt = time.perf_counter() - t0
@@ -70,12 +127,14 @@ def main() -> None:
     exact_total = sum(float(r["seconds"]) for r in rows)
     z3_total = sum(float(r["z3_seconds"]) for r in rows)
     print(f"{'total (exact + z3)':30s} {total:8.2f} s   exact {exact_total:.2f} s, z3 {z3_total:.2f} s")
-    whole = {str(j): round(_whole_run(j), 3) for j in (1, 2)}
-    print(f"whole run, fresh process: 1 worker {whole['1']:.2f} s, 2 workers {whole['2']:.2f} s")
-    out = {"benchmark": "prove", "machine": platform.platform(), "cores": os.cpu_count(),
-           "python": platform.python_version(), "total_seconds": round(total, 3),
+    whole = whole_runs(baseline)
+    import datetime
+
+    out = {"benchmark": "prove", "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="minutes"),
+           "machine": platform.platform(), "cores": os.cpu_count(),
+           "python": platform.python_version(), "load_average_at_start": load0, "total_seconds": round(total, 3),
            "exact_seconds": round(exact_total, 3), "z3_seconds": round(z3_total, 3),
-           "whole_run_seconds_by_workers": whole, "rows": rows}
+           "whole_runs": whole, "rows": rows}
     path = Path(__file__).resolve().parent / "results" / "prove.json"
     write_json_atomic(path, out)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 
@@ -27,7 +28,7 @@ def main(argv: list[str]) -> int:
     if len(argv) != 2:
         print(__doc__)
         return 2
-    a, b = ({_key(o): _summary(o) for o in json.load(open(p))["obligations"]} for p in argv)
+    a, b = ({_key(o): _summary(o) for o in json.loads(Path(p).read_text())["obligations"]} for p in argv)
     diffs = [f"{k[0]} {k[1]}: {a.get(k)} -> {b.get(k)}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
     for d in diffs:
         print(d)

@@ -31,7 +31,7 @@ from __future__ import annotations
 import functools
 import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -220,13 +220,15 @@ def _rational(x: Any) -> Fraction:
 
 def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
            max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None,
-           deadline: float | None = None, max_exact: int = MAX_EXACT_CELLS) -> Decision:
+           deadline: float | None = None, max_exact: int = MAX_EXACT_CELLS,
+           progress: Callable[[int, int], None] | None = None) -> Decision:
     """Decide *problem* over its box (see the module docstring).
 
     deadline: a ``time.monotonic()`` instant after which every cell not yet decided is ``unknown``
     ("time budget exhausted"); None (the default) keeps the run deterministic. max_exact: how many cells may
     enter the exact rational stage (the costly per-cell Python path); later ones are ``unknown`` with that
-    reason -- deterministic, since the cells are processed in a fixed order.
+    reason -- deterministic, since the cells are processed in a fixed order. progress: called now and then with
+    (cells decided, cells still to go) for a progress display (it does not change the result).
     """
     refine = depth if refine is None else refine
     ex = _Exact(problem)
@@ -268,6 +270,8 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                 mb[k].lo = np.maximum(mb[k].lo, fast_rest[k])
         nxt: list[Cell] = []
         for i, cell in enumerate(work):
+            if progress is not None and i % 64 == 0:
+                progress(len(out.cells), len(work) - i + len(nxt))
             if deadline is not None and time.monotonic() > deadline:
                 for rest in [*work[i:], *nxt]:
                     rest.status, rest.method = UNKNOWN, "time budget exhausted"

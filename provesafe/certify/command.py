@@ -8,9 +8,11 @@ for a decision.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +23,7 @@ from ..params import Params
 from ..protocol import Protocol
 from ..verdict import EngineResult, write_json_atomic
 from .margins import CLAIMS, RULE_KEYS
-from .run import DEFAULT_CELLS, DEFAULT_DEPTH, certify
+from .run import DEFAULT_CELLS, DEFAULT_DEPTH, DEFAULT_TOTAL_BUDGET_S, CertifyInterrupted, certify
 
 
 def register(subparsers: Any) -> None:
@@ -36,6 +38,10 @@ def register(subparsers: Any) -> None:
                    help=f"adaptive split levels per cell (default {DEFAULT_DEPTH})")
     p.add_argument("--budget", metavar="SECONDS", default=None,
                    help="wall-clock seconds per problem; cells not decided by then are unknown (not deterministic)")
+    p.add_argument("--total-budget", metavar="SECONDS", default=None,
+                   help=f"wall-clock seconds for all problems of a parameter set, shared among the problems still "
+                        f"to do (default {DEFAULT_TOTAL_BUDGET_S:g}, so that the defaults finish in about 2 minutes; "
+                        "0: no total budget, every problem runs to its depth; not deterministic)")
     p.add_argument("--out", metavar="DIR", help="write OUT/<params>.json and OUT/<params>.certificate.json")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", metavar="N", help="local worker processes (default 1)")
@@ -54,7 +60,7 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-CHECK_CONFLICTS = ("grid", "out", "resume", "figures", "workers", "scheduler", "budget", "force")
+CHECK_CONFLICTS = ("grid", "out", "resume", "figures", "workers", "scheduler", "budget", "total_budget", "force")
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -108,6 +114,10 @@ _DEFAULTS = {"cells": str(DEFAULT_CELLS), "depth": str(DEFAULT_DEPTH)}
 def _task(job: tuple[Protocol, Params, Any, dict[str, Any]]) -> dict[str, Any]:
     protocol, params, interp, kw = job
     res = certify(protocol, params, interp, keep_cells=True, **kw)
+    return _finish(res, protocol)
+
+
+def _finish(res: EngineResult, protocol: Protocol) -> dict[str, Any]:
     from .certificate import certificate
 
     cert = certificate(res, protocol.origin)
@@ -125,6 +135,7 @@ def resume_key(protocol: Protocol, params: Params, interp: Interpretation | None
            "interpretation": None if interp is None else interp.to_dict(),
            "claims": sorted(kw.get("claims") or []), "rule_keys": sorted(kw.get("rule_keys") or []),
            "cells": kw.get("cells"), "depth": kw.get("depth"), "budget_s": kw.get("budget_s"),
+           "total_budget_s": kw.get("total_budget_s"),
            "crosscheck": kw.get("crosscheck"), "provesafe": __version__}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:32]
 
@@ -190,8 +201,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("needs --out DIR", field="--resume/--figures/--force", hint="e.g. --out results/certify")
     out = writable_dir(args.out, field="--out") if args.out else None
     budget = float(positive_int("--budget", args.budget, maximum=10**6)) if args.budget else None
+    total: float | None = DEFAULT_TOTAL_BUDGET_S
+    if args.total_budget is not None:
+        total = float(positive_int("--total-budget", args.total_budget, maximum=10**7)) \
+            if args.total_budget != "0" else None
     kw: dict[str, Any] = {"claims": args.claim, "rule_keys": args.rule, "cells": cells, "depth": depth,
-                          "crosscheck": not args.no_crosscheck, "budget_s": budget}
+                          "crosscheck": not args.no_crosscheck, "budget_s": budget, "total_budget_s": total}
     names = [p.name for p in common.params]
     if len(set(names)) != len(names):
         raise UsageError("two parameter sets have the same name; their files would overwrite each other",
@@ -224,9 +239,17 @@ def run(args: argparse.Namespace) -> int:
             results.append(o["result"])
     else:
         with executor(workers, args.scheduler) as mapper:
-            for job in progress(jobs, "certify", total=len(jobs)):
+            for job in jobs:
                 job[3]["mapper"] = mapper if (workers > 1 or args.scheduler) else None
-                o = _task(job)
+                try:
+                    with problem_progress() as show:
+                        o = _finish(certify(job[0], job[1], job[2], keep_cells=True, progress=show, **job[3]),
+                                    job[0])
+                except CertifyInterrupted as exc:  # partial results on stdout, nothing written, exit 130
+                    d = exc.partial.to_dict()
+                    emit(common.fmt, d, "INTERRUPTED: partial results (problems not reached are unknown; nothing "
+                                        "was written)\n" + _text(d))
+                    raise
                 _save(out, job[1], o, keys[job[1].name])
                 results.append(o["result"])
     order = {n: i for i, n in enumerate(names)}
@@ -243,6 +266,25 @@ def run(args: argparse.Namespace) -> int:
     emit(common.fmt, payload, "\n\n".join(_text(r) for r in results))
     refuted = any(o["verdict"] == "refuted" for r in results for o in r["obligations"])
     return EXIT_REFUTED if refuted else EXIT_OK
+
+
+@contextlib.contextmanager
+def problem_progress() -> Iterator[Callable[[int, int, str, int, int], None] | None]:
+    """A progress display on a terminal (stderr): per problem, cells decided and to go; None when not a
+    terminal (nothing is shown)."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import Progress
+
+    with Progress(transient=True) as bar:
+        task = bar.add_task("certify", total=None)
+
+        def show(i: int, n: int, pid: str, done: int, to_go: int) -> None:
+            bar.update(task, description=f"certify problem {i + 1}/{n} {pid}: {done} cells decided, {to_go} to go",
+                       total=n, completed=i)
+
+        yield show
 
 
 def _save(out: Path | None, params: Params, o: dict[str, Any], key: str) -> None:

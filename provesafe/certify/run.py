@@ -30,6 +30,16 @@ from .screen import close_unknown
 DEFAULT_CELLS = 32
 DEFAULT_DEPTH = 8
 MAX_COUNTEREXAMPLES = 5
+DEFAULT_TOTAL_BUDGET_S = 75.0
+"""Wall-clock seconds [s] for deciding all problems of one parameter set when the caller gives no budget per
+problem (``provesafe certify`` without options): chosen so that the paper's parameters with every claim, 32 cells
+and depth 8 finish in under 2 minutes on the project's 2-core machines, the cross-check included
+(docs/benchmarks.md). Problems that finish early leave their share to the ones after them; cells a problem's
+share does not reach are ``unknown`` ("time budget exhausted", not deterministic). ``--total-budget`` changes it,
+0 removes it."""
+
+ProblemProgress = Callable[[int, int, str, int, int], None]
+"""(problem index, problems, problem id, cells decided, cells to go): a progress display's callback."""
 
 Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list[Any]]
 
@@ -40,11 +50,12 @@ def root_counts(problem: Problem, cells: int) -> list[int]:
 
 
 def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH, refine: int = 0,
-          budget_s: float | None = None) -> Outcome:
-    """Decide one problem over its box (budget_s: wall-clock seconds, then the rest is unknown)."""
+          budget_s: float | None = None, progress: Callable[[int, int], None] | None = None) -> Outcome:
+    """Decide one problem over its box (budget_s: wall-clock seconds, then the rest is unknown; progress:
+    called with (cells decided, cells to go) now and then)."""
     t0 = time.perf_counter()
     deadline = None if budget_s is None else time.monotonic() + budget_s
-    d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline)
+    d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline, progress=progress)
     close_unknown(problem, d.cells)  # no unknown cell hides a counterexample at a corner or its centre
     counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
     volume = {s: Fraction(0) for s in counts}
@@ -137,25 +148,79 @@ def _solve_task(task: tuple[Problem, int, int, int, float | None]) -> Outcome:
     return solve(problem, cells, depth, refine, budget)
 
 
+class CertifyInterrupted(KeyboardInterrupt):
+    """SIGINT during ``certify``: ``partial`` holds the problems decided so far (the others ``unknown``)."""
+
+    def __init__(self, partial: EngineResult, signum: int = 2) -> None:
+        super().__init__("interrupted")
+        self.partial = partial
+        self.signum = signum
+
+
+def _serial_budgeted(tasks: list[tuple[Problem, int, int, int, float | None]], total_s: float | None,
+                     progress: ProblemProgress | None) -> tuple[list[Outcome], bool]:
+    """The problems decided one after another, each within its share of the *total_s* seconds left (the
+    remaining time split evenly among the problems still to do); (outcomes, interrupted)."""
+    start = time.monotonic()
+    out: list[Outcome] = []
+    n = len(tasks)
+    for i, (problem, cells, depth, refine, budget) in enumerate(tasks):
+        if total_s is not None:
+            share = max(0.0, (total_s - (time.monotonic() - start)) / (n - i))
+            budget = share if budget is None else min(budget, share)
+        tick = None
+        if progress is not None:
+            def tick(done: int, to_go: int, i: int = i, pid: str = problem.id) -> None:
+                progress(i, n, pid, done, to_go)
+            tick(0, 0)
+        try:
+            out.append(solve(problem, cells, depth, refine, budget, tick))
+        except KeyboardInterrupt:
+            return out, True
+    return out, False
+
+
 def certify(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
             claims: Sequence[str] | None = None, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH,
             box: Mapping[str, tuple[Fraction, Fraction]] | None = None, rule_keys: Sequence[str] | None = None,
             mapper: Mapper | None = None, crosscheck: bool = True,
-            keep_cells: bool = False, budget_s: float | None = None) -> EngineResult:
+            keep_cells: bool = False, budget_s: float | None = None, total_budget_s: float | None = None,
+            progress: ProblemProgress | None = None) -> EngineResult:
     """Certify the claims for one parameter set (see the module docstring).
 
     cells: root cells per speed axis; depth: adaptive split levels; box: overrides of the box per
     cell variable (exact rationals); mapper: how problems are farmed out (``parallel``); crosscheck:
     solve MPC (5) with cvxpy/Clarabel at cell representatives (a cross-check, never a certificate).
+    budget_s: wall-clock seconds per problem; total_budget_s: wall-clock seconds for all problems (in this
+    process: the time left is shared among the problems still to do; with a mapper, whose parallelism is not
+    known here: total / problems each). progress: called with
+    (problem index, problems, id, cells decided, cells to go) in this process (no mapper). On SIGINT
+    (KeyboardInterrupt) in this process, ``CertifyInterrupted`` carries the result of the problems decided
+    so far, the others ``unknown`` (no cross-check).
     """
     t0 = time.perf_counter()
     problems = enumerate_problems(protocol, params, interpretation, claims=claims, rule_keys=rule_keys, box=box)
     unique: dict[str, Problem] = {}
     for p in problems:
         unique.setdefault(p.fingerprint(), p)
-    tasks = [(p, cells, depth, 0, budget_s) for p in unique.values()]
-    outcomes_list = (mapper or _serial)(_solve_task, tasks)
+    interrupted = False
+    if mapper is None:
+        tasks = [(p, cells, depth, 0, budget_s) for p in unique.values()]
+        outcomes_list, interrupted = _serial_budgeted(tasks, total_budget_s, progress)
+    else:
+        share = None if total_budget_s is None else total_budget_s / max(1, len(unique))
+        per = share if budget_s is None else (budget_s if share is None else min(budget_s, share))
+        tasks = [(p, cells, depth, 0, per) for p in unique.values()]
+        outcomes_list = mapper(_solve_task, tasks)
     outcomes = {o.problem.fingerprint(): o for o in outcomes_list}
+    if interrupted:
+        results = [_obligation(outcomes[p.fingerprint()], p, None, outcomes[p.fingerprint()].seconds)
+                   if p.fingerprint() in outcomes else _interrupted(p) for p in problems]
+        partial = {"cells": cells, "depth": depth, "problems": len(problems), "distinct_problems": len(unique),
+                "seconds": time.perf_counter() - t0, "interrupted": True,
+                "decided_problems": len(outcomes), "scope": scope_record(claims, rule_keys, interpretation, box)}
+        raise CertifyInterrupted(EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results,
+                                              partial))
     if crosscheck:
 
         for o in outcomes.values():
@@ -168,13 +233,23 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
         shared = first_id.get(fp)
         first_id.setdefault(fp, f"{p.id}[{p.interpretation.label()}]")
         results.append(_obligation(o, p, shared, 0.0 if shared else o.seconds))
-    meta: dict[str, Any] = {"cells": cells, "depth": depth, "problems": len(problems),
+    meta: dict[str, Any] = {"cells": cells, "depth": depth, "total_budget_s": total_budget_s, "problems": len(problems),
                             "distinct_problems": len(unique), "seconds": time.perf_counter() - t0,
                             "scope": scope_record(claims, rule_keys, interpretation, box)}
     res = EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results, meta)
     if keep_cells:
         res.meta["_outcomes"] = outcomes  # for the certificate writer (removed before JSON output)
     return res
+
+
+def _interrupted(p: Problem) -> ObligationResult:
+    interp = p.interpretation
+    return ObligationResult(
+        id=f"{p.id}[{interp.label()}]", claim=p.claim, interpretation=interp.to_dict(), verdict=Verdict.UNKNOWN,
+        reason="not decided: the run was interrupted before this problem was decided",
+        evidence={"statement": p.statement, "rule_key": p.rule_key, "leader": p.leader,
+                  "fingerprint": p.fingerprint()},
+        counterexample=None, engine="certify", seconds=0.0)
 
 
 def scope_record(claims: Sequence[str] | None, rule_keys: Sequence[str] | None,
@@ -192,4 +267,5 @@ def _serial(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
     return [fn(x) for x in items]
 
 
-__all__ = ["DEFAULT_CELLS", "DEFAULT_DEPTH", "NotReducible", "Outcome", "certify", "describe", "solve"]
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEPTH", "DEFAULT_TOTAL_BUDGET_S", "CertifyInterrupted", "NotReducible", "Outcome",
+           "certify", "describe", "solve"]

@@ -491,10 +491,9 @@ def _decide_margin(label: str, clauses: list[Clause], prep: _Prepared, dec: Deci
         if k == len(order):
             return leaf(region, choice, pieces)
         j = order[k]
-        atom = atoms[j]
         args = atom_args[j]
         result = "proved"
-        for i, ai in enumerate(args):
+        for i in range(len(args)):
             reg = region
             extra: list[str] = []
             empty = False

@@ -11,15 +11,13 @@ import time
 from fractions import Fraction
 from typing import Any
 
-import sympy as sp
-
+from ..buildcache import protocol_key
 from ..claims import Claim
 from ..dims import dimension
 from ..errors import DimensionError, ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation, readings
 from ..params import Params, fstr
 from ..protocol import Protocol
-from ..buildcache import protocol_key
 from ..symfast import fast_minmax
 from ..verdict import EngineResult, ObligationResult, Verdict
 from ..vocabulary import SPEED, SYMBOLS
@@ -70,20 +68,36 @@ def effective_deps(spec: Spec, protocol: Protocol, params: Params, base: Interpr
     return sorted(keep)
 
 
+_DIMS: dict[tuple[Any, str], str | None] = {}
+
+
+def _dimension_problem(expr: Any, label: str) -> str | None:
+    """The dimensional problem of *expr* (None: consistent), remembered by content (the expression and its
+    label; the symbols' dimensions ``DIMS`` are fixed)."""
+    key = (expr, label)
+    if key not in _DIMS:
+        if len(_DIMS) > 20000:
+            _DIMS.clear()
+        try:
+            dimension(expr, field=label, dims=DIMS)
+            _DIMS[key] = None
+        except DimensionError as exc:
+            _DIMS[key] = f"{label}: {exc.message}"
+    return _DIMS[key]
+
+
 def dims_ok(claims: list[Claim]) -> tuple[bool, list[str]]:
     """Dimensional analysis of every constraint and margin (all must be consistent; margins lengths)."""
     problems = []
     for c in claims:
         for b in c.constraints:
-            try:
-                dimension(b.expr, field=b.label, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{b.label}: {exc.message}")
+            got = _dimension_problem(b.expr, b.label)
+            if got is not None:
+                problems.append(got)
         for lab, m in c.margins.items():
-            try:
-                dimension(m, field=lab, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{lab}: {exc.message}")
+            got = _dimension_problem(m, lab)
+            if got is not None:
+                problems.append(got)
     return (not problems), problems
 
 

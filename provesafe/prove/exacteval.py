@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from fractions import Fraction
+from typing import Any
 
 import sympy as sp
 from flint import fmpq
@@ -79,7 +80,7 @@ class Batch:
 
     def values(self, *args: Fraction | int) -> list[Fraction]:
         """Every expression at the point *args* (in the order of ``names``), exactly."""
-        vals = list(self._template)
+        vals: list[Any] = list(self._template)
         for i, a in enumerate(args):
             x = Fraction(a)
             vals[i] = fmpq(x.numerator, x.denominator)

@@ -77,7 +77,7 @@ class Linear:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_geometry", _geometry_key(self.coef, self.const))
-        object.__setattr__(self, "_hash", hash((self._geometry, self.label)))
+        object.__setattr__(self, "_hash", hash((self._geometry, self.label)))  # type: ignore[attr-defined]
 
     def __hash__(self) -> int:
         return self._hash  # type: ignore[attr-defined,no-any-return]
