@@ -15,6 +15,12 @@ uniform n x n grid of cells over (v, vL) in [0, v_max]^2 with exact rational edg
 Ratios: cells/s of (1) divided by states/s of (3). Prints a table, writes benchmarks/results/certify.json.
 
 Usage: PYTHONPATH=. python benchmarks/certify.py [--cells-per-axis 512 1024] [--solves 40] [--repeats 3]
+
+``--defaults`` (issue 16): instead, the command ``provesafe certify`` with no options on the paper's parameters
+(every claim, 32 cells, depth 8, cross-check, the default total budget), timed end to end in a fresh
+interpreter (wall and CPU seconds, the load average before and after), beside the baseline in the same run:
+the same command with ``--total-budget 0`` (no budget: what the command did before), stopped after
+``--baseline-cap`` seconds (default 300) if it has not finished. Writes benchmarks/results/certify_defaults.json.
 """
 
 from __future__ import annotations
@@ -105,7 +111,59 @@ def _solver_run(problem: Any, protocol: Any, params: Any, n: int, solves: int) -
     return out
 
 
+def _command(extra: list[str], cap: float | None) -> dict[str, Any]:
+    """``provesafe certify --format json`` + *extra* in a subprocess: wall/CPU seconds, verdicts, notes."""
+    import json
+    import resource
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run([sys.executable, "-c", "import sys; from provesafe.cli import main; sys.exit(main())",
+                               "certify", "--format", "json", *extra], capture_output=True, text=True, timeout=cap,
+                              cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, check=False)
+    except subprocess.TimeoutExpired:
+        return {"finished": False, "wall_s": round(time.perf_counter() - t0, 1), "cap_s": cap}
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    rec: dict[str, Any] = {"finished": True, "exit_code": proc.returncode, "wall_s": round(wall, 1),
+                           "cpu_s": round(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, 1)}
+    try:
+        doc = json.loads(proc.stdout)
+    except ValueError:
+        rec["error"] = proc.stderr[-500:]
+        return rec
+    rec["counts"] = doc.get("counts")
+    rec["distinct_problems"] = doc["meta"].get("distinct_problems")
+    rec["solving_s"] = round(float(doc["meta"].get("seconds", 0)), 1)
+    rec["obligations_with_budget_note"] = sum(1 for o in doc["obligations"]
+                                              if any("budget" in n for n in o["evidence"].get("notes", [])))
+    return rec
+
+
+def defaults(cap: float) -> None:
+    """The ``--defaults`` benchmark (see the module docstring)."""
+    out: dict[str, Any] = {"benchmark": "certify-defaults", "date": datetime.datetime.now(datetime.UTC).isoformat(
+        timespec="minutes"), "machine": platform.platform(), "cores": os.cpu_count(), "target_s": 120,
+        "load_before": os.getloadavg()}
+    out["provesafe certify (defaults)"] = _command([], None)
+    print("provesafe certify (defaults):", out["provesafe certify (defaults)"])
+    out["baseline: --total-budget 0"] = _command(["--total-budget", "0"], cap)
+    print("baseline --total-budget 0:", out["baseline: --total-budget 0"])
+    out["load_after"] = os.getloadavg()
+    write_json_atomic(Path(__file__).parent / "results" / "certify_defaults.json", out)
+
+
 def main() -> None:
+    import sys
+
+    if "--defaults" in sys.argv:
+        cap = float(sys.argv[sys.argv.index("--baseline-cap") + 1]) if "--baseline-cap" in sys.argv else 300.0
+        defaults(cap)
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--cells-per-axis", type=int, nargs="+", default=[512, 1024])
     ap.add_argument("--solves", type=int, default=40)

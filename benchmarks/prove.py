@@ -77,12 +77,12 @@ def whole_runs(baseline: str | None) -> dict[str, Any]:
             rec: dict[str, Any] = {}
             for j in (1, 2):
                 rec[f"run_prove_{j}_worker"] = _whole_run(j, root)
-                rec[f"command_{j}_worker_wall_s"] = _command(j, root, Path(tmp) / f"{len(out)}-{j}.json")
+            rec["command_2_workers_wall_s"] = _command(2, root, Path(tmp) / f"{len(out)}-2.json")
             out[name] = rec
             print(f"{name:24s} " + ", ".join(f"{k} {v}" for k, v in rec.items()))
         if baseline:
             same = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "verdicts_same.py"),
-                                   str(Path(tmp) / "2-1.json"), str(Path(tmp) / "1-1.json")],
+                                   str(Path(tmp) / "2-2.json"), str(Path(tmp) / "1-2.json")],
                                   capture_output=True, text=True, check=False)
             out["verdicts_identical_to_baseline"] = same.returncode == 0
             out["verdicts_check"] = same.stdout.strip().splitlines()[-1]

@@ -19,6 +19,7 @@ from ..compile import exact_function
 from ..interpretations import Interpretation
 from ..params import Params, fstr
 from ..protocol import Protocol
+from ..symfast import fast_minmax
 from ..verdict import EngineResult, ObligationResult, Verdict
 from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, decide
 from .crosscheck import crosscheck_outcome
@@ -172,8 +173,9 @@ def _serial_budgeted(tasks: list[tuple[Problem, int, int, int, float | None]], t
         if progress is not None:
             def tick(done: int, to_go: int, i: int = i, pid: str = problem.id) -> None:
                 progress(i, n, pid, done, to_go)
-            tick(0, 0)
         try:
+            if tick is not None:
+                tick(0, 0)
             out.append(solve(problem, cells, depth, refine, budget, tick))
         except KeyboardInterrupt:
             return out, True
@@ -199,7 +201,8 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
     so far, the others ``unknown`` (no cross-check).
     """
     t0 = time.perf_counter()
-    problems = enumerate_problems(protocol, params, interpretation, claims=claims, rule_keys=rule_keys, box=box)
+    with fast_minmax():  # the same expressions, built faster (``provesafe.symfast``)
+        problems = enumerate_problems(protocol, params, interpretation, claims=claims, rule_keys=rule_keys, box=box)
     unique: dict[str, Problem] = {}
     for p in problems:
         unique.setdefault(p.fingerprint(), p)
