@@ -23,12 +23,15 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
+from typing import Any
 
 import sympy as sp
+from sympy.printing.repr import ReprPrinter
 
 from .. import claims as C
+from ..buildcache import cached
 from ..interpretations import Interpretation, readings
 from ..params import Params
 from ..protocol import Protocol
@@ -81,11 +84,35 @@ class Problem:
         if cached is not None:
             return str(cached)
         text = repr((self.names, [(str(a), str(b)) for a, b in self.box],
-                     sorted((k, sp.srepr(m)) for k, m in self.margins.items()),
-                     [sp.srepr(c) for c in self.constraints]))
+                     sorted((k, srepr(m)) for k, m in self.margins.items()),
+                     [srepr(c) for c in self.constraints]))
         fp = hashlib.sha256(text.encode()).hexdigest()[:16]
         object.__setattr__(self, "_fingerprint", fp)
         return fp
+
+
+_REPR: dict[sp.Basic, str] = {}
+
+
+class _MemoReprPrinter(ReprPrinter):
+    """sympy's ``ReprPrinter`` remembering the text of every subexpression (problems share most of theirs;
+    the text of a node does not depend on where it is printed). Floats are printed afresh."""
+
+    def _print(self, expr: Any, **kwargs: Any) -> str:
+        if kwargs or not isinstance(expr, sp.Basic) or isinstance(expr, sp.Float):
+            return str(super()._print(expr, **kwargs))
+        got = _REPR.get(expr)
+        if got is None:
+            got = str(super()._print(expr))
+            if len(_REPR) > 200000:
+                _REPR.clear()
+            _REPR[expr] = got
+        return got
+
+
+def srepr(expr: sp.Basic) -> str:
+    """``sympy.srepr(expr)`` (identical text), faster for expressions that share subexpressions."""
+    return str(_MemoReprPrinter().doprint(expr))
 
 
 def vehicle_class(rule_key: str) -> str:
@@ -129,16 +156,47 @@ def at_worst_gap(claim: C.Claim) -> tuple[dict[str, sp.Expr], sp.Expr | None, li
     return out, worst, rest
 
 
+def _symbolic_claim(protocol: Protocol, params: Params, claim_id: str, rule_key: str, interp: Interpretation,
+                    leader: str | None) -> C.Claim:
+    """The claim of *claim_id* as ``provesafe.claims`` builds it (parameters still symbols); remembered by
+    content (``buildcache``: readings that differ only where the claim does not look share one build)."""
+    if claim_id == "braking-feasible":
+        return cached(C.braking_feasible, protocol, rule_key, interp, params.horizon)
+    if claim_id == "recursive-feasibility":
+        if leader is None:
+            raise ValueError("recursive-feasibility needs a leader class")
+        return cached(C.step_invariance, protocol, rule_key, interp, leader_brake=leader)
+    if claim_id == "prediction-sound":
+        if leader is None:
+            raise ValueError("prediction-sound needs a leader class")
+        return cached(C.prediction_soundness, protocol, rule_key, interp, params.horizon, leader_brake=leader)
+    raise ValueError(f"unknown claim {claim_id!r}")
+
+
+def _claim_content(claim: C.Claim) -> tuple[object, ...]:
+    """Everything of a claim that ``build_problem`` reads, as a hashable value (sympy expressions hash
+    and compare structurally): equal contents give identical problems."""
+    return (claim.id, claim.statement, claim.variables, claim.constraints, tuple(claim.margins.items()),
+            claim.gap_hypothesis, claim.source, claim.depends_on, tuple(claim.notes))
+
+
 def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: str, interp: Interpretation,
                   leader: str | None = None, box: Mapping[str, tuple[Fraction, Fraction]] | None = None) -> Problem:
     """The certification problem of *claim_id* for one rule row / leader class / reading."""
+    symbolic = _symbolic_claim(protocol, params, claim_id, rule_key, interp, leader)
+    return _problem_of(symbolic, protocol, params, claim_id, rule_key, interp, leader, box)
+
+
+def _problem_of(symbolic: C.Claim, protocol: Protocol, params: Params, claim_id: str, rule_key: str,
+                interp: Interpretation, leader: str | None,
+                box: Mapping[str, tuple[Fraction, Fraction]] | None) -> Problem:
     cls = vehicle_class(rule_key)
     subs = params.subs(cls)
     vmax = params.vehicle(cls).v_max
     values = params.values(cls)
     v, vL = SYM["v"], SYM["vL"]
     if claim_id == "braking-feasible":
-        claim = C.braking_feasible(protocol, rule_key, interp, params.horizon).substituted(subs)
+        claim = symbolic.substituted(subs)
         names: tuple[str, ...] = ("v", "vL")
         default_box = [(Fraction(0), vmax), (Fraction(0), vmax)]
         state_extra: dict[str, sp.Expr] = {"v": v, "vL": vL}
@@ -146,7 +204,7 @@ def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: s
     elif claim_id == "recursive-feasibility":
         if leader is None:
             raise ValueError("recursive-feasibility needs a leader class")
-        claim = C.step_invariance(protocol, rule_key, interp, leader_brake=leader).substituted(subs)
+        claim = symbolic.substituted(subs)
         a = _q(values[protocol.rule(rule_key).a])
         aL = _q(values[leader])
         h, amax, vm = _q(values["h"]), _q(values["a_max"]), _q(vmax)
@@ -162,8 +220,7 @@ def build_problem(protocol: Protocol, params: Params, claim_id: str, rule_key: s
     elif claim_id == "prediction-sound":
         if leader is None:
             raise ValueError("prediction-sound needs a leader class")
-        claim = C.prediction_soundness(protocol, rule_key, interp, params.horizon,
-                                       leader_brake=leader).substituted(subs)
+        claim = symbolic.substituted(subs)
         names = ("vL",)
         default_box = [(Fraction(0), vmax)]
         state_extra = {"vL": vL}
@@ -231,6 +288,7 @@ def enumerate_problems(protocol: Protocol, params: Params, interpretation: Inter
     reading of every ambiguity the claim depends on.
     """
     out = []
+    built: dict[tuple[object, ...], Problem] = {}
     for claim_id in claims or CLAIMS:
         if claim_id not in CLAIMS:
             raise ValueError(f"unknown claim {claim_id!r}")
@@ -243,5 +301,21 @@ def enumerate_problems(protocol: Protocol, params: Params, interpretation: Inter
                 if not C.model.mpc_in_model(key, reading):
                     continue  # an HV drives by the HV rule: MPC (5) claims are out of the paper's model
                 for leader in leaders_for(claim_id, protocol, key, reading):
-                    out.append(build_problem(protocol, params, claim_id, key, reading, leader, box))
+                    symbolic = _symbolic_claim(protocol, params, claim_id, key, reading, leader)
+                    content = (claim_id, key, leader, _claim_content(symbolic))
+                    first = built.get(content)
+                    if first is None:  # the costly part (substitution, worst gap, expansion) once per content
+                        first = built[content] = _problem_of(symbolic, protocol, params, claim_id, key, reading,
+                                                             leader, box)
+                        out.append(first)
+                    else:
+                        out.append(_for_reading(first, reading))
     return out
+
+
+def _for_reading(problem: Problem, reading: Interpretation) -> Problem:
+    """*problem* (built for another reading whose claim is identical) for *reading*; the fingerprint,
+    which covers the margins, constraints and box only, is shared."""
+    copy = replace(problem, interpretation=reading)
+    object.__setattr__(copy, "_fingerprint", problem.fingerprint())
+    return copy
