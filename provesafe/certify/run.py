@@ -31,13 +31,17 @@ from .screen import close_unknown
 DEFAULT_CELLS = 32
 DEFAULT_DEPTH = 8
 MAX_COUNTEREXAMPLES = 5
-DEFAULT_TOTAL_BUDGET_S = 75.0
+DEFAULT_TOTAL_BUDGET_S = 60.0
 """Wall-clock seconds [s] for deciding all problems of one parameter set when the caller gives no budget per
 problem (``provesafe certify`` without options): chosen so that the paper's parameters with every claim, 32 cells
 and depth 8 finish in under 2 minutes on the project's 2-core machines, the cross-check included
 (docs/benchmarks.md). Problems that finish early leave their share to the ones after them; cells a problem's
 share does not reach are ``unknown`` ("time budget exhausted", not deterministic). ``--total-budget`` changes it,
 0 removes it."""
+
+CROSSCHECK_SHARE = 0.25
+"""With a total budget, the cvxpy/Clarabel cross-check (a second opinion, never a certificate) runs for at most
+this fraction of it after the problems are decided; the problems it does not reach say so ("skipped")."""
 
 ProblemProgress = Callable[[int, int, str, int, int], None]
 """(problem index, problems, problem id, cells decided, cells to go): a progress display's callback."""
@@ -225,8 +229,12 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
         raise CertifyInterrupted(EngineResult("certify", protocol.id, protocol.hash(), params.to_dict(), results,
                                               partial))
     if crosscheck:
-
+        until = None if total_budget_s is None else time.monotonic() + CROSSCHECK_SHARE * total_budget_s
         for o in outcomes.values():
+            if until is not None and time.monotonic() > until:
+                o.crosscheck = {"skipped": "the total time budget (--total-budget) was used up before this "
+                                           "problem's solver cross-check"}
+                continue
             o.crosscheck = crosscheck_outcome(protocol, params, o)
     results = []
     first_id: dict[str, str] = {}
