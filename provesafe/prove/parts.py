@@ -21,20 +21,32 @@ from .obligations import Part
 DIMS = {**{n: d for n, (d, _) in SYMBOLS.items()}, "u": SPEED, "w": SPEED}
 
 
+_DIMS: dict[tuple[Any, str], str | None] = {}
+
+
+def _dimension_problem(expr: Any, label: str) -> str | None:
+    """The dimensional problem of *expr* (None: consistent), remembered by content (the expression and its
+    label; the symbols' dimensions ``DIMS`` are fixed)."""
+    key = (expr, label)
+    if key not in _DIMS:
+        if len(_DIMS) > 20000:
+            _DIMS.clear()
+        try:
+            dimension(expr, field=label, dims=DIMS)
+            _DIMS[key] = None
+        except DimensionError as exc:
+            _DIMS[key] = f"{label}: {exc.message}"
+    return _DIMS[key]
+
+
 def dims_ok(claims: list[Claim]) -> tuple[bool, list[str]]:
     """Dimensional analysis of every constraint and margin (all must be consistent; margins lengths)."""
     problems = []
     for c in claims:
-        for b in c.constraints:
-            try:
-                dimension(b.expr, field=b.label, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{b.label}: {exc.message}")
-        for lab, m in c.margins.items():
-            try:
-                dimension(m, field=lab, dims=DIMS)
-            except DimensionError as exc:
-                problems.append(f"{lab}: {exc.message}")
+        for expr, label in [*((b.expr, b.label) for b in c.constraints), *((m, lab) for lab, m in c.margins.items())]:
+            got = _dimension_problem(expr, label)
+            if got is not None:
+                problems.append(got)
     return (not problems), problems
 
 
