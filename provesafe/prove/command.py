@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from ..cliutil import add_common, emit, load_common, positive_int
+from ..errors import UnknownName, did_you_mean
 from ..verdict import EngineResult
 
 
@@ -16,7 +17,10 @@ def register(subparsers: Any) -> None:
     add_common(p, fmt=("text", "json", "md"))
     p.add_argument("--obligation", metavar="ID", action="append", default=None,
                    help="decide only this obligation (repeatable); default: all")
-    p.add_argument("--symbolic", action="store_true", help="parameters as signed symbols (decide for all values)")
+    p.add_argument("--symbolic", action="store_true",
+                   help="decide every obligation for ALL admissible parameters (proved / counterexample family / "
+                        "holds exactly when a condition holds / unknown); --write-proofs then writes "
+                        "proofs/<protocol>/symbolic/")
     p.add_argument("--workers", metavar="N", default="1",
                    help="worker processes deciding obligations in parallel (default 1; the output is the same)")
     p.add_argument("--write-proofs", metavar="DIR", nargs="?", const="proofs", default=None,
@@ -34,9 +38,15 @@ def payload(result: EngineResult) -> dict[str, Any]:
 
 
 def text(result: EngineResult) -> str:
-    lines = [f"prove: protocol {result.protocol}, params {result.params['name']}"]
+    symbolic = result.meta.get("mode") == "symbolic"
+    lines = [f"prove: protocol {result.protocol}, params "
+             f"{'symbolic (every admissible parameter set)' if symbolic else result.params['name']}"]
     for r in result.results:
         reading = ",".join(f"{k}={v}" for k, v in sorted(r.interpretation.items())) or "-"
+        if symbolic:
+            lines.append(f"  {r.evidence.get('outcome')!s:9s} {r.id:28s} {reading}")
+            lines.append(f"           {r.reason[:300]}")
+            continue
         cx = ""
         if r.counterexample:
             cx = f"  [margin {r.counterexample.get('margin')} at {r.counterexample.get('state')}]"
@@ -44,6 +54,11 @@ def text(result: EngineResult) -> str:
         lines.append(f"           {r.reason[:240]}")
     c = result.counts()
     lines.append(f"{c['proved']} proved, {c['refuted']} refuted, {c['unknown']} unknown")
+    if symbolic:
+        o = result.meta.get("outcomes", {})
+        lines.append("outcomes per reading: " + ", ".join(f"{v} {k}" for k, v in sorted(o.items()))
+                     + f"; obligations decided for every reading: {result.meta.get('decided_obligations')} of "
+                       f"{result.meta.get('obligations')}")
     return "\n".join(lines)
 
 
@@ -61,10 +76,25 @@ def run(args: argparse.Namespace) -> int:
         for params in common.params:
             require_component(params.name, what="the params name", field="--params")
     code = 0
+    if args.symbolic:
+        from .parametric.run import run_prove_symbolic
+        common.params = common.params[:1]  # the parameters are symbols: one run whatever --params says
     for params in common.params:
-        result = run_prove(common.protocol, params, common.interpretation, obligations=args.obligation,
-                           symbolic=args.symbolic, jobs=jobs)
-        if args.write_proofs:
+        if args.symbolic:
+            if args.obligation:
+                from .obligations import SPECS
+                for oid in args.obligation:
+                    if oid not in SPECS:
+                        raise UnknownName(f"{oid!r} is not an obligation", field="--obligation", value=oid,
+                                          hint=did_you_mean(oid, list(SPECS)))
+            result = run_prove_symbolic(common.protocol, args.obligation, common.interpretation, jobs=jobs)
+        else:
+            result = run_prove(common.protocol, params, common.interpretation, obligations=args.obligation,
+                               symbolic=False, jobs=jobs)
+        if args.write_proofs and args.symbolic:
+            from .parametric.evidence import write as write_symbolic
+            write_symbolic(result, args.write_proofs)
+        elif args.write_proofs:
             write_proofs(result, args.write_proofs)
         if common.fmt == "md":
             ids: dict[str, list[Any]] = {}
