@@ -18,7 +18,7 @@ from provesafe.prove.parametric.run import reference, run_obligation
 from provesafe.vocabulary import SYM
 
 LMK = get_protocol("lmk")
-ST = Settings(include=[reference(1)])
+ST = Settings(include=(reference(1),))
 
 
 def _run(oid: str, **choices: str):

@@ -22,6 +22,7 @@ having c_j > 0 (a sum of non-negative terms, one of them positive, cannot vanish
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 from dataclasses import dataclass, field
@@ -313,14 +314,13 @@ def find(target: sp.Expr, conds: list[Cond], *, strict: bool = False, max_factor
 
     *target* and the conds are polynomials (rational functions with sign-fixed denominators are
     cleared first). Remembered per (target, conds, strict, max_factors)."""
-    key = (target, tuple((c.expr, c.strict) for c in conds), strict, max_factors)
-    if key in _FIND:
-        return _FIND[key]
-    if len(_FIND) > 100000:
-        _FIND.clear()
-    out = _find(target, conds, strict=strict, max_factors=max_factors, note=note)
-    _FIND[key] = out
-    return out
+    key = (target, tuple((c.expr, c.strict, c.label) for c in conds), strict, max_factors)
+    if key not in _FIND:
+        if len(_FIND) > 100000:
+            _FIND.clear()
+        _FIND[key] = _find(target, conds, strict=strict, max_factors=max_factors, note="")
+    got = _FIND[key]
+    return None if got is None else dataclasses.replace(got, note=note)
 
 
 def _find(target: sp.Expr, conds: list[Cond], *, strict: bool, max_factors: int, note: str) -> Certificate | None:
@@ -381,7 +381,7 @@ def empty(conds: list[Cond], *, max_factors: int = 3, dims: list[Dim2] | None = 
           note: str = "") -> Certificate | None:
     """A certificate that no point satisfies every cond: sum_j c_j prod_j == 0 with an all-strict product
     having c_j > 0. Returned as a Certificate of target 0 (strict): 0 > 0 is the contradiction."""
-    key = (tuple((c.expr, c.strict) for c in conds), max_factors, tuple(dims or ()))
+    key = (tuple((c.expr, c.strict, c.label) for c in conds), max_factors, tuple(dims or ()))
     if key not in _EMPTY:
         if len(_EMPTY) > 50000:
             _EMPTY.clear()

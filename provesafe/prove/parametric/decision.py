@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
@@ -24,7 +24,7 @@ from ..engine import decide_part as per_set
 from ..obligations import Part
 from . import certificate as cert
 from . import family as FA
-from .polys import Cond
+from .polys import Cond, pretty
 from .proof import PartProof, prove_part
 from .space import Cell, d_min, sample
 
@@ -50,7 +50,7 @@ class Region:
                 "horizon_lemma": None if self.lemma is None else self.lemma.to_dict()}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Settings:
     samples: int = 6
     replays: int = 4
@@ -58,7 +58,7 @@ class Settings:
     max_factors: int = 4
     seed: int = 0
     horizons: tuple[int, ...] = (1, 2, 10)
-    include: list[Params] = field(default_factory=list)
+    include: tuple[Params, ...] = ()
 
 
 def _point(rec: dict[str, Any]) -> dict[str, Fraction]:
@@ -70,6 +70,21 @@ def _point(rec: dict[str, Any]) -> dict[str, Fraction]:
         elif k == "leader_speed_w":
             pt["w"] = Fraction(v)
     return pt
+
+
+def simple(c: Cond, *, terms: int = 6, height: int = 10 ** 4) -> bool:
+    """Whether a family's open condition is simple enough to split the parameter space on: a polynomial with
+    few terms and small coefficients (a condition from a family scaled to one sampled parameter set is not,
+    and splitting on it would only carve out that family's neighbourhood)."""
+    from .polys import NotPolynomial, polynomial, reduced
+    if c.expr.has(sp.Max, sp.Min):
+        return True  # a clip of the parameters: its pieces are simple
+    try:
+        p = reduced(polynomial(c.expr)[0])
+    except NotPolynomial:
+        return False
+    coeffs = sp.Poly(p, *sorted(p.free_symbols, key=lambda x: x.name)).coeffs() if p.free_symbols else []
+    return len(coeffs) <= terms and all(abs(int(q.p)) <= height and int(q.q) <= height for q in coeffs)
 
 
 def _complement(c: Cond) -> tuple[Cond | None, bool]:
@@ -101,7 +116,9 @@ def families_in(part: Part, build: Builder, cell: Cell, st: Settings,
         out.append(FA.check(part.claim, part.strict, part.name, fam.margin, state, cell))
     if any(f.valid for f in out):
         return out, 1
-    for p in sample(cell, st.samples, seed=st.seed, include=st.include):
+    samples = sample(cell, st.samples, seed=st.seed, include=st.include)
+    cands: list[tuple[FA.Point, str, Params]] = []
+    for p in samples:
         parts = [x for x in build(p) if x.name == part.name]
         if not parts:
             continue
@@ -116,14 +133,20 @@ def families_in(part: Part, build: Builder, cell: Cell, st: Settings,
         if not lifted:
             lifted = FA.snapped(part.claim, part.strict, label, pt, p, part.cls)
         for state in lifted:
-            if state in tried:
-                continue
-            tried.append(state)
-            fam = FA.check(part.claim, part.strict, part.name, rec["counterexample"]["margin_label"], state, cell)
-            fam.source = f"lifted from the per-set counterexample at a sampled parameter set ({p.to_dict()})"
-            out.append(fam)
-            if fam.valid:
-                return out, refuted
+            if state not in tried:
+                tried.append(state)
+                cands.append((state, label, p))
+    # screen: a family valid on the cell violates the claim at every sampled parameter set of it (exact, fast);
+    # the candidates violating at the most samples are checked symbolically first
+    def score(c: tuple[FA.Point, str, Params]) -> int:
+        return sum(FA.violates_at(part.claim, part.strict, c[1], c[0], FA.values(q, part.cls)) for q in samples)
+    ranked = sorted(cands, key=lambda c: -score(c))
+    for state, label, p in ranked[:4]:
+        fam = FA.check(part.claim, part.strict, part.name, label, state, cell)
+        fam.source = f"lifted from the per-set counterexample at a sampled parameter set ({p.to_dict()})"
+        out.append(fam)
+        if fam.valid:
+            return out, refuted
     return out, refuted
 
 
@@ -137,13 +160,33 @@ def default_prover(part: Part, st: Settings) -> Prover:
     return run
 
 
+_REGIONS: dict[tuple[Any, ...], list[Region]] = {}
+
+
 def decide_on(part: Part, build: Builder, cell: Cell, st: Settings, *, depth: int = 0,
               known: list[FA.Family] | None = None, prover: Prover | None = None,
-              can_prove: bool | None = None) -> list[Region]:
+              can_prove: bool | None = None, prover_key: Any = None) -> list[Region]:
     """The partition of *cell* for one part (roles: 'all' proves and refutes, 'prove' proves, 'refute' refutes).
 
-    *prover* replaces the certificate proof of the part's claim (e.g. a horizon lemma); *can_prove* overrides
-    the role's permission to prove."""
+    *prover* replaces the certificate proof of the part's claim (e.g. a horizon lemma; *prover_key* names what
+    it depends on); *can_prove* overrides the role's permission to prove. The partition is remembered per
+    (claim, role, cell): readings that build an identical claim share it (its families were replayed with
+    the first such reading's simulation)."""
+    if depth == 0 and (prover is None or prover_key is not None):
+        from ..memo import claim_key
+        key = (claim_key(part.claim), part.strict, part.role, part.name, cell, prover_key, can_prove, st)
+        if key not in _REGIONS:
+            if len(_REGIONS) > 2000:
+                _REGIONS.clear()
+            _REGIONS[key] = _decide_on(part, build, cell, st, depth=depth, known=known, prover=prover,
+                                       can_prove=can_prove)
+        return _REGIONS[key]
+    return _decide_on(part, build, cell, st, depth=depth, known=known, prover=prover, can_prove=can_prove)
+
+
+def _decide_on(part: Part, build: Builder, cell: Cell, st: Settings, *, depth: int = 0,
+               known: list[FA.Family] | None = None, prover: Prover | None = None,
+               can_prove: bool | None = None) -> list[Region]:
     known = list(known or [])
     reasons = []
     if _DEBUG:
@@ -172,15 +215,17 @@ def decide_on(part: Part, build: Builder, cell: Cell, st: Settings, *, depth: in
     elif proves:
         reasons.append(f"not proved: the per-set engine refutes it at {n_ref} sampled parameter set(s) of the cell")
     if part.role in ("all", "refute") and not any(f.valid for f in fams):
-        if fams and depth < st.depth:
-            fam = min(fams, key=lambda f: len(f.open))
+        splittable = [f for f in fams if f.open and simple(f.open[0])]
+        if splittable and depth < st.depth:
+            fam = min(splittable, key=lambda f: len(f.open))
             inside, outside = _split_cells(cell, fam.open[0])
             kw: dict[str, Any] = {"prover": prover, "can_prove": can_prove}
-            return (decide_on(part, build, inside, st, depth=depth + 1, known=[fam, *known], **kw)
-                    + decide_on(part, build, outside, st, depth=depth + 1, known=known, **kw))
+            return (_decide_on(part, build, inside, st, depth=depth + 1, known=[fam, *known], **kw)
+                    + _decide_on(part, build, outside, st, depth=depth + 1, known=known, **kw))
         if fams:
-            reasons.append(f"families found need open conditions beyond the split depth "
-                           f"({'; '.join(c.text() for c in fams[0].open)})")
+            why = "beyond the split depth" if splittable else "too intricate to split the parameter space on"
+            reasons.append(f"the families found hold only under open conditions {why} "
+                           f"({'; '.join(pretty(c) for c in fams[0].open)[:600]})")
         elif n_ref:
             reasons.append(f"the per-set engine refutes the part at {n_ref} sampled parameter set(s), but no "
                            "family was lifted from its counterexamples")

@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from ...interpretations import Interpretation, readings
+from ...interpretations import AMBIGUITIES, Interpretation, readings
 from ...params import Params, load_params
 from ...protocol import Protocol
 from ...verdict import ObligationResult, Verdict
@@ -106,7 +106,9 @@ def decide_part_all_n(part: Part, spec: Spec, protocol: Protocol, interp: Interp
                           proof=r.proof))
         two = next(p for p in build(reference(2)) if p.name == part.name)
         two = Part(two.name, two.claim, "refute", two.replay, two.strict)
-        for r2 in decide_on(two, build, r.cell.with_horizon("N >= 2"), st, prover=lemma_prover, can_prove=True):
+        pk = ("horizon lemma", part.name, tuple(interp.get(a) for a in sorted(AMBIGUITIES)))
+        for r2 in decide_on(two, build, r.cell.with_horizon("N >= 2"), st, prover=lemma_prover, can_prove=True,
+                            prover_key=pk):
             if r2.status == "refuted":
                 r2.reason += "; the violated margin is slot k = 1, present for every horizon N >= 2"
             elif r2.status == "proved":
@@ -222,8 +224,11 @@ def outcome(regions: list[ORegion]) -> tuple[str, Verdict, str]:
     if all(s == "proved" for s in st):
         return "proved", Verdict.PROVED, "proved for every admissible parameter set and every horizon N >= 1"
     if all(s == "refuted" for s in st):
+        if len(regions) == 1 and regions[0].cell.is_whole():
+            return "family", Verdict.REFUTED, "refuted for every admissible parameter set (one counterexample family)"
         cells = "; ".join(r.cell.label() for r in regions)
-        return "family", Verdict.REFUTED, f"refuted for every admissible parameter set (families on: {cells})"
+        return "family", Verdict.REFUTED, (f"refuted for every admissible parameter set ({len(regions)} counterexample "
+                                           f"families, on the cells: {cells})")
     proved = [c.label() for c in simplified([r.cell for r in regions if r.status == "proved"])]
     refuted = [c.label() for c in simplified([r.cell for r in regions if r.status == "refuted"])]
     if all(s in ("proved", "refuted") for s in st):
@@ -275,7 +280,7 @@ def run_symbolic(spec: Spec, protocol: Protocol, params: Params | None,
                  interpretation: Interpretation | None, st: Settings | None = None) -> list[ObligationResult]:
     """One result per reading of *spec* (only *interpretation*'s when given). *params* is not used: the
     parameters are symbols (kept in the signature of the per-set engine)."""
-    st = st or Settings(include=[reference(1)])
+    st = st or Settings(include=(reference(1),))
     rs = obligation_readings(spec, protocol)
     if interpretation is not None:
         keys = {k for r in rs for k in r.choices}
@@ -296,19 +301,20 @@ def summary(results: list[ObligationResult]) -> dict[str, Any]:
             "decided": decided, "undecided": sorted(set(by_id) - set(decided))}
 
 
-def _task(args: tuple[str, Protocol, Interpretation, Settings]) -> ObligationResult:
+def _task(args: tuple[str, Protocol, list[Interpretation], Settings]) -> list[ObligationResult]:
     from ..obligations import SPECS
-    oid, protocol, interp, st = args
-    return run_obligation(SPECS[oid], protocol, interp, st)
+    oid, protocol, interps, st = args
+    return [run_obligation(SPECS[oid], protocol, interp, st) for interp in interps]
 
 
 def run_prove_symbolic(protocol: Protocol, ids: list[str] | None = None, interpretation: Interpretation | None = None,
                        *, jobs: int = 1, st: Settings | None = None) -> Any:
-    """``prove --symbolic``: an EngineResult with one result per (obligation, reading); *jobs* worker processes
-    decide the (obligation, reading) pairs in parallel, the results in the same order as with one."""
+    """``prove --symbolic``: an EngineResult with one result per (obligation, reading). With *jobs* > 1, worker
+    processes decide whole obligations (the readings of one obligation share its caches), the results in the
+    same order as with one worker."""
     from ...verdict import EngineResult
     from ..obligations import SPECS
-    st = st or Settings(include=[reference(1)])
+    st = st or Settings(include=(reference(1),))
     ids = ids or list(SPECS)
     tasks = []
     for oid in ids:
@@ -316,17 +322,21 @@ def run_prove_symbolic(protocol: Protocol, ids: list[str] | None = None, interpr
         if interpretation is not None:
             keys = {k for r in rs for k in r.choices}
             rs = [interpretation.restricted(keys)]
-        tasks += [(oid, protocol, r, st) for r in rs]
+        tasks.append((oid, protocol, rs, st))
     t0 = time.perf_counter()
     if jobs > 1 and len(tasks) > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
         methods = multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
+        # the longest obligations first (more readings, Theorem 2 (ii)), so the workers finish together
+        order = sorted(range(len(tasks)), key=lambda i: -(len(tasks[i][2]) + (40 if "d1" in tasks[i][0] else 0)))
         with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx) as pool:
-            results = list(pool.map(_task, tasks))
+            futures = {i: pool.submit(_task, tasks[i]) for i in order}
+            done = [futures[i].result() for i in range(len(tasks))]
     else:
-        results = [_task(t) for t in tasks]
+        done = [_task(t) for t in tasks]
+    results = [r for rs in done for r in rs]
     res = EngineResult("prove", protocol.id, protocol.hash(), {"name": "symbolic"},
                        meta={"mode": "symbolic"})
     res.results.extend(results)

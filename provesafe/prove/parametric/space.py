@@ -19,6 +19,7 @@ import random
 from collections.abc import Iterable
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import sympy as sp
 
@@ -66,10 +67,22 @@ class Cell:
     def with_dmin_zero(self) -> Cell:
         return Cell(self.conds, True, self.horizon)
 
+    def shown(self) -> list[Cond]:
+        """The cell's conditions as displayed: with d_min = 0 substituted when the cell fixes it."""
+        if not self.dmin_zero:
+            return list(self.conds)
+        out = []
+        for c in self.conds:
+            e = sp.expand(xrep(c.expr, {d_min: sp.Integer(0)}))
+            if e.is_number and ((c.strict and e > 0) or (not c.strict and e >= 0)):
+                continue
+            out.append(Cond(e, c.strict, c.label))
+        return out
+
     def label(self) -> str:
         from .polys import pretty
         parts = ([self.horizon] if self.horizon else []) + (["d_min = 0"] if self.dmin_zero else []) + \
-            [pretty(c) for c in self.conds]
+            [pretty(c) for c in self.shown()]
         return " and ".join(parts) or "every admissible parameter set"
 
     def is_whole(self) -> bool:
@@ -79,25 +92,39 @@ class Cell:
         return 2 if self.horizon == "N >= 2" else 1
 
     def contains(self, values: dict[sp.Symbol, sp.Rational]) -> bool:
-        """Whether the exact parameter values lie in the cell."""
+        """Whether the exact parameter values lie in the cell (conditions compiled once, evaluated exactly)."""
         if self.dmin_zero and values.get(d_min, 0) != 0:
             return False
-        for c in self.all_conds():
-            x = xrep(c.expr, values)
-            if not x.is_number:
-                continue
-            if (c.strict and not x > 0) or (not c.strict and not x >= 0):
+        checks = _checks(self)
+        args = [Fraction(int(values[s].p), int(values[s].q)) if s in values else Fraction(0) for s in _ARGS]
+        for f, strict in checks:
+            x = f(*args)
+            if (strict and not x > 0) or (not strict and not x >= 0):
                 return False
         return True
 
     def to_dict(self) -> dict[str, object]:
         from .polys import pretty
         return {"d_min_zero": self.dmin_zero, "horizon": self.horizon or "N >= 1",
-                "conditions": [pretty(c) for c in self.conds],
-                "exprs": [[sp.sstr(c.expr), c.strict] for c in self.conds], "text": self.label()}
+                "conditions": [pretty(c) for c in self.shown()],
+                "exprs": [[sp.sstr(c.expr), c.strict] for c in self.shown()], "text": self.label()}
 
 
 WHOLE = Cell()
+_ARGS = (*PARAMS, W)
+_CHECKS: dict[Cell, list[tuple[object, bool]]] = {}
+
+
+def _checks(cell: Cell) -> list[tuple[Any, bool]]:
+    got = _CHECKS.get(cell)
+    if got is None:
+        from ...compile import exact_function
+        names = [s.name for s in _ARGS]  # type: ignore[attr-defined]
+        got = [(exact_function(c.expr, names), c.strict) for c in cell.all_conds()]
+        if len(_CHECKS) > 5000:
+            _CHECKS.clear()
+        _CHECKS[cell] = got  # type: ignore[assignment]
+    return got  # type: ignore[return-value]
 
 
 def values(p: Params, cls: str = "iv") -> dict[sp.Symbol, sp.Rational]:
@@ -141,9 +168,23 @@ def _draw(rng: random.Random, horizon: int) -> Params:
     return p
 
 
+_SAMPLES: dict[tuple[Any, ...], list[Params]] = {}
+
+
 def sample(cell: Cell, n: int, *, seed: int = 0, horizon: int = 1, tries: int = 4000,
            include: Iterable[Params] = ()) -> list[Params]:
-    """Up to *n* exact admissible parameter sets in *cell* (deterministic for a seed); *include* first."""
+    """Up to *n* exact admissible parameter sets in *cell* (deterministic for a seed); *include* first.
+    Remembered per arguments."""
+    include = tuple(include)
+    key = (cell, n, seed, horizon, tries, include)
+    if key not in _SAMPLES:
+        if len(_SAMPLES) > 5000:
+            _SAMPLES.clear()
+        _SAMPLES[key] = _sample(cell, n, seed=seed, horizon=horizon, tries=tries, include=include)
+    return list(_SAMPLES[key])
+
+
+def _sample(cell: Cell, n: int, *, seed: int, horizon: int, tries: int, include: tuple[Params, ...]) -> list[Params]:
     rng = random.Random(seed)
     horizon = max(horizon, cell.min_horizon())
     if cell.horizon == "N = 1":

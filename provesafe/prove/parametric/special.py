@@ -36,7 +36,7 @@ from .. import special as PS
 from ..obligations import Spec
 from . import conditions as CO
 from .decision import Settings
-from .polys import Cond
+from .polys import Cond, pretty
 from .space import LANE, WHOLE, Cell, sample
 
 v = SYM["v"]
@@ -78,7 +78,7 @@ def _conjunction(protocol: Protocol, interp: Interpretation, st: Settings, speed
                          "proof": neg.to_dict()})
             continue
         open_.append(c)
-        rows.append({"pair": label, "rule": rk, "condition": c.text(), "status": "a condition on the parameters"})
+        rows.append({"pair": label, "rule": rk, "condition": pretty(c), "status": "a condition on the parameters"})
     note = ("Section IV is a claim about concrete numbers: the speeds and spacings are fixed as in the paper and "
             "only the parameters are symbolic; the claim is the conjunction of the rows below, so the outcome "
             "restates it for every parameter set (it does not generalise the simulation).")
@@ -109,7 +109,7 @@ def _conjunction(protocol: Protocol, interp: Interpretation, st: Settings, speed
                 {"family": {"state": {"v": str(speed), "vL": str(speed), "gap": fstr(spacing)}}, "replayed": True})
     if not open_:
         return "proved", Verdict.PROVED, "every row holds for all admissible parameters (certificates)", ev, None
-    cond = " and ".join(f"({c.text()})" for c in open_)
+    cond = " and ".join(f"({pretty(c)})" for c in open_)
     return ("condition", Verdict.REFUTED, f"holds exactly when {cond} (Section IV's speeds and spacings fixed; the "
             "claim is this conjunction); refuted (per-set check replayed) otherwise", ev, None)
 
@@ -197,7 +197,7 @@ def _lemma2(protocol: Protocol, interp: Interpretation, st: Settings) -> tuple[A
     if never is not None:
         return "proved", Verdict.PROVED, f"proved for every admissible parameter set: {holds}", ev, None
     neg = cond.negated()
-    return ("condition", Verdict.REFUTED, f"holds exactly when {neg.text()} ({holds}); refuted otherwise ({what}; "
+    return ("condition", Verdict.REFUTED, f"holds exactly when {pretty(neg)} ({holds}); refuted otherwise ({what}; "
             f"replayed with rigorous ball arithmetic at {len(replays)} parameter sets)", ev,
             {"family": {"state": {"v": sp.sstr(at)}, "condition": cond.text()}, "replayed": True})
 
