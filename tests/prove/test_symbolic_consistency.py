@@ -17,7 +17,7 @@ import sympy as sp
 from provesafe.expr import parse_expression
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.protocols import get_protocol
+from provesafe.catalog import get_protocol
 from provesafe.prove import run_prove
 from provesafe.prove.obligations import SPECS
 from provesafe.prove.parametric.certificate import symbols

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from provesafe.protocols import get_protocol
+from provesafe.catalog import get_protocol
 from provesafe.prove.parametric import certificate as cert
 from provesafe.prove.parametric.run import run_prove_symbolic
 

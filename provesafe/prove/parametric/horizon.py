@@ -202,7 +202,13 @@ def braking_lemma(protocol: Protocol, rule_key: str, interp: Interpretation, cel
 
 
 def static_lemma(protocol: Protocol, rule_key: str, interp: Interpretation, cell: Cell) -> Lemma:
-    """The shift lemma for MPC (15)'s constraint w.r.t. c^l under maximal braking (no leader prediction)."""
+    """The shift lemma for MPC (15)'s constraint w.r.t. c^l under maximal braking (no leader prediction).
+
+    margin_k(v, gap) = gap - h (u_0 + ... + u_k) - d_s(u_k) equals margin_0(T^k (v, gap)) with T(v, gap) =
+    (u_0, gap - u_0 h) (plan shift). margin_0(x) >= 0 says T x lies in S' = {v in [0, v_max], gap >= d_s(v)}.
+    The claim's hypothesis (condition (ii)) need not be S', so the lemma also proves margin_0 >= 0 on S' (S' is
+    T-invariant): then the N = 1 claim puts T S into S', and every later slot stays in S'."""
+    from ...claims import lane_change as LC
     lem = Lemma("static", False, "")
     box = C.speed_box()[:2]
     plan0 = C.braking_plan(protocol, rule_key, 1)[0]
@@ -213,17 +219,34 @@ def static_lemma(protocol: Protocol, rule_key: str, interp: Interpretation, cell
             lem.reason = f"the slot-K plan does not match claims.braking_plan at slot {k}"
             return lem
     lem.checks.append("slot-K plan equals claims.braking_plan for k < 4")
+    hm = LC.cl_margins(protocol, interp, 4, refplan)
+    T = {v: plan0, gap: gap - plan0 * h}
+    comp = hm["k=0"]
+    for k in range(1, 4):
+        comp = xrep(comp, T)
+        if not _equal(hm[f"k={k}"], comp):
+            lem.reason = (f"margin_{k} != margin_0 o T^{k} for the c^l margins built for N = 4 (regression check "
+                          "failed: the claims' structure changed)")
+            return lem
+    lem.checks.append("margin_k = margin_0 o T^k for the c^l margins built for N = 4 (k < 4, at random exact points)")
     ok1, p1 = _identity("plan shift: u_{K+1}(v) = u_K(u_0(v))", xrep(uK, {KR: KR + 1}), xrep(uK, {v: plan0}),
                         (v, KR), box, cell)
     ok2, p2 = _nonneg("T maps the speed range into itself", {"u_0 >= 0": plan0, "u_0 <= v_max": v_max - plan0},
                       (v,), box, cell)
-    lem.steps = [("plan shift", p1), ("T maps [0, v_max] into itself", p2)]
-    if ok1 and ok2:
+    ds_v = LC.ds_lane(protocol, interp, v)
+    inv = Claim("static-shift-invariant", "gap >= d_s(v) implies margin_0 >= 0 (S' is T-invariant)", (v, gap),
+                (*box, Bound(gap - ds_v, "gap >= d_s(v)")), {"k=0": hm["k=0"]}, gap_hypothesis=ds_v)
+    p3 = prove_part(inv, False, cell)
+    ok3 = p3.proved
+    lem.steps = [("plan shift", p1), ("T maps [0, v_max] into itself", p2),
+                 ("S' = {gap >= d_s(v)} is T-invariant", p3)]
+    if ok1 and ok2 and ok3:
         lem.proved = True
-        lem.reason = ("shift lemma: margin_k(v, gap) = margin_0(T^k (v, gap)) with T(v, gap) = (u_0, gap - u_0 h), and "
-                      "T maps the hypothesis set into itself, so the claim holds for every N iff it holds for N = 1")
+        lem.reason = ("shift lemma: margin_k(v, gap) = margin_0(T^k (v, gap)) with T(v, gap) = (u_0, gap - u_0 h); "
+                      "margin_0 >= 0 on the hypothesis set puts T x into S' = {gap >= d_s(v)}, and S' is "
+                      "T-invariant (proved), so the claim holds for every N iff it holds for N = 1")
     else:
-        failed = [p.reason for ok, p in ((ok1, p1), (ok2, p2)) if not ok]
+        failed = [p.reason for ok, p in ((ok1, p1), (ok2, p2), (ok3, p3)) if not ok]
         lem.reason = "the shift lemma is not proved: " + "; ".join(failed)
     return lem
 

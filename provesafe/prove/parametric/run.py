@@ -30,7 +30,7 @@ from ...params import Params, load_params
 from ...protocol import Protocol
 from ...verdict import ObligationResult, Verdict
 from ..engine import build_parts, effective_deps
-from ..obligations import Part, Spec, _lane_rule
+from ..obligations import Part, Spec
 from . import horizon as H
 from .decision import Region, Settings, decide_on
 from .polys import Cond
@@ -71,7 +71,9 @@ def _lemma(part: Part, protocol: Protocol, interp: Interpretation, cell: Cell) -
             return H.Lemma("braking", False, "the part does not name its rule-table row")
         return H.braking_lemma(protocol, rk, interp, cell)
     if kind == "static":
-        return H.static_lemma(protocol, _lane_rule(interp), interp, cell)
+        from ...claims import lane_change  # the lane-change obligation's own row (claims.lane_change.cj_protocol)
+        lproto, rk = lane_change.cj_protocol(protocol, interp)
+        return H.static_lemma(lproto, rk, interp, cell)
     if kind == "prediction":
         # prove.obligations._prediction_sound: rule single.iv.follower-iv, leader braking with a_i
         return H.prediction_lemma(protocol, "single.iv.follower-iv", "a_i", interp, cell)

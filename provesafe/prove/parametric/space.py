@@ -23,6 +23,7 @@ from typing import Any
 
 import sympy as sp
 
+from ...errors import InvalidParams
 from ...params import Params, VehicleClass, validate
 from ...vocabulary import SYM
 from .polys import Cond, xrep
@@ -142,7 +143,9 @@ def _rat(x: float, digits: int = 3) -> Fraction:
     return Fraction(round(x * float(scale))) / scale if round(x * float(scale)) else Fraction(1) / scale
 
 
-def _draw(rng: random.Random, horizon: int) -> Params:
+def _draw(rng: random.Random, horizon: int) -> Params | None:
+    """One parameter set of a spread of regimes, or None when it falls outside the params file's sane ranges
+    (``params.RANGES``; the sampling only searches, the proofs cover every admissible value)."""
     hh = _rat(10 ** rng.uniform(-3, 0))
     ai = -_rat(10 ** rng.uniform(-0.5, 1.5))
     ratio = rng.choice([rng.uniform(0.05, 0.95), rng.uniform(0.9, 0.999), rng.uniform(0.01, 0.1)])
@@ -164,7 +167,10 @@ def _draw(rng: random.Random, horizon: int) -> Params:
     hv = VehicleClass(ah, am, vm)
     p = Params(name="sample", h=hh, d_min=dm, horizon=horizon, lane_width=Fraction(37, 10), iv=iv, hv=hv,
                vehicle_length=Fraction(9, 2))
-    validate(p)
+    try:
+        validate(p)
+    except InvalidParams:
+        return None
     return p
 
 
@@ -197,7 +203,10 @@ def _sample(cell: Cell, n: int, *, seed: int, horizon: int, tries: int, include:
     k = 0
     while len(out) < n and k < tries:
         k += 1
-        p = _draw(rng, horizon)
+        drawn = _draw(rng, horizon)
+        if drawn is None:
+            continue
+        p = drawn
         if cell.dmin_zero:
             p = p.with_(d_min=Fraction(0))
         if cell.contains(values(p)):
