@@ -100,7 +100,11 @@ def run(args: argparse.Namespace) -> int:
             ids: dict[str, list[Any]] = {}
             for r in result.results:
                 ids.setdefault(r.id, []).append(r)
-            emit("text", None, "\n".join(obligation_markdown(i, rs, result) for i, rs in ids.items()))
+            if args.symbolic:
+                from .parametric.evidence import obligation_markdown as symbolic_markdown
+                emit("text", None, "\n".join(symbolic_markdown(i, rs, result) for i, rs in ids.items()))
+            else:
+                emit("text", None, "\n".join(obligation_markdown(i, rs, result) for i, rs in ids.items()))
         else:
             emit(common.fmt, payload(result), text(result))
         code = max(code, result.exit_code())

@@ -251,8 +251,9 @@ def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation
     """Decide every obligation (or the named ones) for *protocol* and *params*.
 
     One ObligationResult per (obligation, reading of the ambiguities it depends on); with
-    *interpretation* given, only its readings are taken. ``symbolic``: parameters stay symbols
-    (see ``provesafe.prove.symbolic``). ``jobs`` > 1: obligations are decided by that many worker
+    *interpretation* given, only its readings are taken. ``symbolic`` is kept for callers that
+    pass False: the symbolic run is ``prove.parametric.run.run_prove_symbolic``. ``jobs`` > 1: obligations
+    are decided by that many worker
     processes; the results (and their order) are the same as with one.
     """
     ids = obligations if obligations else list(SPECS)
@@ -263,11 +264,10 @@ def run_prove(protocol: Protocol, params: Params, interpretation: Interpretation
     result = EngineResult("prove", protocol.id, protocol.hash(), params.to_dict(),
                           meta={"mode": "symbolic" if symbolic else "exact"})
     t0 = time.perf_counter()
-    if symbolic:
-        from . import symbolic as S
-        for oid in ids:
-            result.results.extend(S.run_symbolic(SPECS[oid], protocol, params, interpretation))
-    elif jobs > 1 and len(ids) > 1:
+    if symbolic:  # the parametric engine builds on this module, so it is not called from here (no import cycle)
+        raise ValueError("run_prove(symbolic=True): use provesafe.prove.parametric.run.run_prove_symbolic "
+                         "(provesafe prove --symbolic)")
+    if jobs > 1 and len(ids) > 1:
         for rs in _parallel(ids, protocol, params, interpretation, jobs):
             result.results.extend(rs)
     else:

@@ -14,10 +14,10 @@ from typing import Any
 import pytest
 import sympy as sp
 
+from provesafe.catalog import get_protocol
 from provesafe.expr import parse_expression
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.catalog import get_protocol
 from provesafe.prove import run_prove
 from provesafe.prove.obligations import SPECS
 from provesafe.prove.parametric.certificate import symbols
@@ -101,3 +101,35 @@ def test_live_symbolic_agrees_with_per_set(oid):
     sym = [run_obligation(SPECS[oid], lmk, Interpretation(r.interpretation), st) for r in per.results]
     rows = [{**s.to_dict(), "id": oid} for s in sym]
     assert _check(rows, [r.to_dict() for r in per.results]) >= 1
+
+
+SAMPLED = ["d0.floor", "thm3.ds-dominates-d0", "platoon.spacing-floor", "thm2.iv-follower-distance"]
+
+
+def _sampled_params(n: int = 3):
+    from provesafe.prove.parametric.space import WHOLE, sample
+    return [p.with_(name=f"sample{k}") for k, p in enumerate(sample(WHOLE, n, seed=11))]
+
+
+@pytest.mark.parametrize("oid", SAMPLED)
+def test_committed_symbolic_results_agree_with_per_set_at_sampled_parameters(oid):
+    """Each committed symbolic verdict, instantiated at parameter sets other than the paper's (sampled exactly,
+    d_min = 0 and unequal decelerations included), is the verdict a fresh per-set run gives there: never the
+    opposite verdict, and the same verdict wherever the per-set engine decides."""
+    sym = [r for r in json.loads((ROOT / "symbolic" / "results.json").read_text(encoding="utf-8"))["obligations"]
+           if r["id"] == oid]
+    assert sym, f"{oid}: not in proofs/lmk/symbolic/results.json"
+    lmk = get_protocol("lmk")
+    agreed = 0
+    for params in _sampled_params():
+        per = {json.dumps(r.interpretation, sort_keys=True): r.verdict.value
+               for r in run_prove(lmk, params, obligations=[oid]).results}
+        for row in sym:
+            want = expected_per_set(row, params)
+            got = per.get(json.dumps(row["interpretation"], sort_keys=True))
+            if want is None or got is None or got == "unknown":
+                continue
+            assert want == got, f"{oid} {row['interpretation']} at {params.to_dict()}: symbolic predicts {want}, " \
+                                f"per-set says {got}"
+            agreed += 1
+    assert agreed >= 1

@@ -7,9 +7,9 @@ from fractions import Fraction
 
 import pytest
 
+from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
 from provesafe.params import load_params
-from provesafe.catalog import get_protocol
 from provesafe.prove.obligations import SPECS
 from provesafe.prove.parametric import certificate as cert
 from provesafe.prove.parametric.decision import Settings

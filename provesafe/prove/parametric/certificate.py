@@ -33,7 +33,7 @@ import numpy as np
 import sympy as sp
 from flint import fmpq, fmpq_mat, fmpq_mpoly_ctx
 
-from .polys import Cond, Dim2, NotPolynomial, poly_dim, polynomial, reduced
+from .polys import KR, Cond, Dim2, NotPolynomial, poly_dim, polynomial, reduced
 
 Exps = tuple[tuple[int, int], ...]
 
@@ -100,7 +100,6 @@ def symbols() -> dict[str, sp.Symbol]:
     """Every symbol a certificate may use, by name (the vocabulary, u, w and the slot index K)."""
     from ...claims import u, w
     from ...vocabulary import SYM
-    from .horizon import KR
     return {**SYM, "u": u, "w": w, "K": KR}
 
 

@@ -138,16 +138,41 @@ def write(result: EngineResult, root: str | Path = "proofs") -> list[Path]:
         j = out_dir / f"{oid}.json"
         write_atomic(j, json.dumps([stable(r) for r in rs], indent=1, sort_keys=True, default=str) + "\n")
         written += [p, j]
+    rows = _merged(out_dir / "results.json", result)
     summary = {"protocol": result.protocol, "protocol_hash": result.protocol_hash, "mode": "symbolic",
-               "obligations": [{"id": r.id, "interpretation": r.interpretation, "verdict": r.verdict.value,
-                                "outcome": r.evidence.get("outcome"), "statement": r.reason,
-                                "cells": r.evidence.get("cells", [])} for r in result.results]}
+               "obligations": rows}
     jp = out_dir / "results.json"
     write_atomic(jp, json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    index = ["# Symbolic proofs", "", f"Protocol `{result.protocol}`, every admissible parameter set.", "",
-             "| obligation | reading | outcome | statement |", "|---|---|---|---|"]
-    for r in result.results:
-        index.append(f"| [{r.id}]({r.id}.md) | {_reading(r)} | {r.evidence.get('outcome')} | {r.reason[:300]} |")
+    index = ["# Symbolic proofs", "", f"Protocol `{result.protocol}`, every admissible parameter set "
+             "(docs/symbolic.md).", "", "| obligation | reading | outcome | statement |", "|---|---|---|---|"]
+    for r in rows:
+        reading = ", ".join(f"{k}={v}" for k, v in sorted(r["interpretation"].items())) or "no ambiguity involved"
+        index.append(f"| [{r['id']}]({r['id']}.md) | {reading} | {r['outcome']} | {r['statement'][:300]} |")
     ip = out_dir / "README.md"
     write_atomic(ip, "\n".join(index) + "\n")
     return [*written, jp, ip]
+
+
+def _row(r: ObligationResult) -> dict[str, Any]:
+    return {"id": r.id, "interpretation": r.interpretation, "verdict": r.verdict.value,
+            "outcome": r.evidence.get("outcome"), "statement": r.reason, "cells": r.evidence.get("cells", [])}
+
+
+def _merged(path: Path, result: EngineResult) -> list[dict[str, Any]]:
+    """The rows of *result*, and those of the other obligations already in *path* for the same protocol hash (a run
+    with --obligation updates its rows and keeps the rest), in the order of ``prove.obligations.SPECS``."""
+    from ..obligations import SPECS
+    new = [_row(r) for r in result.results]
+    ids = {r["id"] for r in new}
+    old: list[dict[str, Any]] = []
+    if path.exists():
+        try:
+            got = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            got = {}
+        if isinstance(got, dict) and got.get("protocol_hash") == result.protocol_hash:
+            old = [r for r in got.get("obligations", []) if isinstance(r, dict) and r.get("id") in SPECS
+                   and r["id"] not in ids]
+    order = {oid: k for k, oid in enumerate(SPECS)}
+    rows = old + new
+    return sorted(rows, key=lambda r: order[r["id"]])  # stable: the readings keep their order

@@ -40,13 +40,12 @@ from ...claims import Bound, Claim
 from ...interpretations import Interpretation
 from ...protocol import K, Protocol
 from ...vocabulary import SYM
-from .polys import xrep
+from .polys import KR, xrep
 from .proof import PartProof, prove_part
 from .space import Cell
 
 v, vL, gap, h, v_max = (SYM[n] for n in ("v", "vL", "gap", "h", "v_max"))
-KR = sp.Symbol("K", real=True, nonnegative=True)
-"""The slot index as a real variable (K >= 0 covers every slot)."""
+__all__ = ["KR", "Lemma", "braking_lemma", "prediction_lemma", "static_lemma"]
 
 
 @dataclass

@@ -23,6 +23,9 @@ from ...vocabulary import SYMBOLS
 
 Dim2 = tuple[Fraction, Fraction]
 
+KR = sp.Symbol("K", real=True, nonnegative=True)
+"""The horizon slot index as a real variable (K >= 0 covers every slot; ``horizon``), dimensionless."""
+
 #: dimension (length exponent, time exponent) of every symbol a claim may use
 _DIMS: dict[str, Dim2] = {n: (d.length, d.time) for n, (d, _) in SYMBOLS.items()}
 _DIMS.update({"u": (Fraction(1), Fraction(-1)), "w": (Fraction(1), Fraction(-1))})

@@ -33,18 +33,18 @@ def _step_without_hypothesis(protocol: Protocol, interp: Interpretation) -> Clai
     cons = tuple(b for b in si.constraints if b.label != "initial condition")
     cl = Claim("step-without-hypothesis", si.statement + " (without the initial condition at t)", si.variables,
                cons, si.margins, None, si.source, si.depends_on)
-    from .run import reference
+    from .every_n import reference
     return _sub(cl, reference(1))
 
 
 def decide(protocol: Protocol, interp: Interpretation, st: Settings) -> tuple[Any, ...]:
-    from .run import decide_part_all_n, reference
+    from .every_n import decide_part_all_n, reference
     ev: dict[str, Any] = {}
     step = _step_without_hypothesis(protocol, interp)
     sp_ = prove_part(step, False, WHOLE, max_factors=st.max_factors)
     ev["step_without_hypothesis"] = sp_.to_dict()
     spec = SPECS["thm1.braking-feasible"]
-    full = Interpretation({**interp.choices, "lead.accel": "rule"})
+    full = interp  # the same reading for the step and for braking feasibility at t+h
     part = next(p for p in build_parts(spec, protocol, reference(1), full) if p.name.startswith("braking-feasible"))
     regions = decide_part_all_n(part, spec, protocol, full, WHOLE, st)
     ev["braking_feasible"] = [r.to_dict() for r in regions]
