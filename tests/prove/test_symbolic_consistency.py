@@ -87,9 +87,10 @@ def test_committed_symbolic_results_agree_with_committed_per_set_results():
     assert _check(sym, per) >= 100
 
 
-LIVE = ["d0.floor", "thm3.ds-dominates-d0", "fig5.initial-condition"]
-LIVE_SLOW = ["thm2.iv-follower-distance", "platoon.spacing-floor", "fig4.initial-condition", "fig4.platoon-spacing",
-             "lemma2.condition", "mpc.prediction-sound", "thm1.invariance"]
+LIVE = ["platoon.spacing-floor"]
+LIVE_SLOW = ["fig5.initial-condition", "d0.floor", "thm3.ds-dominates-d0", "thm2.iv-follower-distance",
+             "fig4.initial-condition", "fig4.platoon-spacing", "lemma2.condition", "mpc.prediction-sound",
+             "thm1.invariance"]
 
 
 @pytest.mark.parametrize("oid", [*LIVE, *(pytest.param(o, marks=pytest.mark.slow) for o in LIVE_SLOW)])
@@ -103,7 +104,8 @@ def test_live_symbolic_agrees_with_per_set(oid):
     assert _check(rows, [r.to_dict() for r in per.results]) >= 1
 
 
-SAMPLED = ["d0.floor", "thm3.ds-dominates-d0", "platoon.spacing-floor", "thm2.iv-follower-distance"]
+SAMPLED = ["d0.floor", "platoon.spacing-floor"]
+SAMPLED_SLOW = ["thm3.ds-dominates-d0", "thm2.iv-follower-distance", "hv.rule-no-collision", "thm1.no-collision"]
 
 
 def _sampled_params(n: int = 3):
@@ -111,7 +113,7 @@ def _sampled_params(n: int = 3):
     return [p.with_(name=f"sample{k}") for k, p in enumerate(sample(WHOLE, n, seed=11))]
 
 
-@pytest.mark.parametrize("oid", SAMPLED)
+@pytest.mark.parametrize("oid", [*SAMPLED, *(pytest.param(o, marks=pytest.mark.slow) for o in SAMPLED_SLOW)])
 def test_committed_symbolic_results_agree_with_per_set_at_sampled_parameters(oid):
     """Each committed symbolic verdict, instantiated at parameter sets other than the paper's (sampled exactly,
     d_min = 0 and unequal decelerations included), is the verdict a fresh per-set run gives there: never the

@@ -87,6 +87,7 @@ def test_exact_condition():
     _recheck_all(r.evidence)
 
 
+@pytest.mark.slow
 def test_families_split_at_a_parameter_condition():
     """Theorem 1's induction step fails for every parameter set, by two families: the stopped follower behind a
     leader that can still brake (v_max >= |a_i| h), and one behind a leader at v_max (v_max < |a_i| h)."""

@@ -16,7 +16,7 @@ from provesafe.prove.parametric import certificate as cert
 from provesafe.prove.parametric.run import run_prove_symbolic
 
 ROOT = Path(__file__).resolve().parents[2] / "proofs" / "lmk" / "symbolic"
-FAST = ["d0.floor", "thm3.ds-dominates-d0", "platoon.spacing-floor", "fig5.initial-condition"]
+FAST = ["platoon.spacing-floor", "hv.rule-realisable-hv-leader"]
 
 
 def _committed() -> dict[tuple[str, str], tuple[str, str]]:
@@ -42,8 +42,10 @@ def test_fast_symbolic_proofs_are_current():
 
 @pytest.mark.slow
 def test_all_symbolic_proofs_are_current():
-    """Every obligation's symbolic outcome matches a fresh run."""
-    _compare(None)
+    """Every committed obligation's symbolic outcome matches a fresh run (the obligations not in results.json are
+    listed by the run's summary as not written yet)."""
+    committed = sorted({oid for oid, _ in _committed()})
+    _compare(committed)
 
 
 def _walk(x):

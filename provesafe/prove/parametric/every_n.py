@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from typing import Any
 
+from ...claims import lane_change
 from ...interpretations import AMBIGUITIES, Interpretation
 from ...params import Params, load_params
 from ...protocol import Protocol
@@ -40,10 +41,11 @@ def _lemma(part: Part, protocol: Protocol, interp: Interpretation, cell: Cell) -
         rk = H.rule_of(part.name)
         if rk is None:
             return H.Lemma("braking", False, "the part does not name its rule-table row")
+        if rk == lane_change.CJ_ROW:  # MPC (15)'s c^j row lives in the lane-change protocol (cj_protocol)
+            protocol, rk = lane_change.cj_protocol(protocol, interp)
         return H.braking_lemma(protocol, rk, interp, cell)
     if kind == "static":
-        from ...claims import lane_change  # the lane-change obligation's own row (claims.lane_change.cj_protocol)
-        lproto, rk = lane_change.cj_protocol(protocol, interp)
+        lproto, rk = lane_change.cj_protocol(protocol, interp)  # the lane-change obligation's own row
         return H.static_lemma(lproto, rk, interp, cell)
     if kind == "prediction":
         # prove.obligations._prediction_sound: rule single.iv.follower-iv, leader braking with a_i

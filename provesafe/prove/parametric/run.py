@@ -228,7 +228,9 @@ def run_symbolic(spec: Spec, protocol: Protocol, params: Params | None,
 
 
 def summary(results: list[ObligationResult]) -> dict[str, Any]:
-    """Outcomes per reading and the obligations decided (not unknown/partial) for every reading."""
+    """Outcomes per reading; the obligations decided (proved / family / condition) for every reading; and those
+    whose verdict is not unknown for any reading (a ``partial`` outcome with a refuted cell counts there: refuted
+    for some parameters, the rest a labelled one-sided sufficient condition or undecided)."""
     outcomes: dict[str, int] = {}
     by_id: dict[str, list[str]] = {}
     for r in results:
@@ -236,8 +238,14 @@ def summary(results: list[ObligationResult]) -> dict[str, Any]:
         outcomes[o] = outcomes.get(o, 0) + 1
         by_id.setdefault(r.id, []).append(o)
     decided = sorted(i for i, os in by_id.items() if all(o in ("proved", "family", "condition") for o in os))
+    verdicts: dict[str, list[str]] = {}
+    for r in results:
+        verdicts.setdefault(r.id, []).append(r.verdict.value)
+    # not unknown for any reading: fully decided, or refuted somewhere with the rest a labelled sufficient condition
+    settled = sorted(i for i, vs in verdicts.items() if "unknown" not in vs)
     return {"outcomes": outcomes, "obligations": len(by_id), "decided_obligations": len(decided),
-            "decided": decided, "undecided": sorted(set(by_id) - set(decided))}
+            "decided": decided, "undecided": sorted(set(by_id) - set(decided)),
+            "not_unknown_obligations": len(settled), "with_unknown_reading": sorted(set(by_id) - set(settled))}
 
 
 def _task(args: tuple[str, Protocol, list[Interpretation], Settings]) -> list[ObligationResult]:
