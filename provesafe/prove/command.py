@@ -58,7 +58,8 @@ def text(result: EngineResult) -> str:
         o = result.meta.get("outcomes", {})
         lines.append("outcomes per reading: " + ", ".join(f"{v} {k}" for k, v in sorted(o.items()))
                      + f"; obligations decided for every reading: {result.meta.get('decided_obligations')} of "
-                       f"{result.meta.get('obligations')}")
+                       f"{result.meta.get('obligations')}; with no unknown reading: "
+                       f"{result.meta.get('not_unknown_obligations')}")
     return "\n".join(lines)
 
 
