@@ -145,9 +145,9 @@ def write(result: EngineResult, root: str | Path = "proofs") -> list[Path]:
     write_atomic(jp, json.dumps(summary, indent=2, sort_keys=True) + "\n")
     index = ["# Symbolic proofs", "", f"Protocol `{result.protocol}`, every admissible parameter set "
              "(docs/symbolic.md).", "", "| obligation | reading | outcome | statement |", "|---|---|---|---|"]
-    for r in rows:
-        reading = ", ".join(f"{k}={v}" for k, v in sorted(r["interpretation"].items())) or "no ambiguity involved"
-        index.append(f"| [{r['id']}]({r['id']}.md) | {reading} | {r['outcome']} | {r['statement'][:300]} |")
+    for row in rows:
+        reading = ", ".join(f"{k}={v}" for k, v in sorted(row["interpretation"].items())) or "no ambiguity involved"
+        index.append(f"| [{row['id']}]({row['id']}.md) | {reading} | {row['outcome']} | {row['statement'][:300]} |")
     ip = out_dir / "README.md"
     write_atomic(ip, "\n".join(index) + "\n")
     return [*written, jp, ip]
