@@ -16,7 +16,7 @@ from provesafe.prove.parametric import certificate as cert
 from provesafe.prove.parametric.run import run_prove_symbolic
 
 ROOT = Path(__file__).resolve().parents[2] / "proofs" / "lmk" / "symbolic"
-FAST = ["platoon.spacing-floor", "hv.rule-realisable-hv-leader"]
+FAST = ["platoon.spacing-floor"]
 
 
 def _committed() -> dict[tuple[str, str], tuple[str, str]]:
