@@ -45,7 +45,12 @@ v = SYM["v"]
 def run(spec: Spec, protocol: Protocol, interp: Interpretation, st: Settings) -> ObligationResult:
     fn = {"fig4.initial-condition": _fig4_start, "fig4.platoon-spacing": _fig4_platoon,
           "fig5.initial-condition": _fig5, "lemma2.condition": _lemma2,
-          "thm1.recursive-feasibility": _recursive}[spec.id]
+          "thm1.recursive-feasibility": _recursive}.get(spec.id)
+    if fn is None:  # a dedicated per-set decision (prove/special.py) without a symbolic counterpart yet
+        return ObligationResult(spec.id, spec.claim, interp.to_dict(), Verdict.UNKNOWN,
+                                "not decided for all parameters: this obligation has a dedicated per-set decision "
+                                "(prove/special.py) and no symbolic one yet",
+                                {"mode": "symbolic", "outcome": "unknown"}, None, None, "prove")
     outcome, verdict, reason, evidence, cx = fn(protocol, interp, st)
     evidence = {"mode": "symbolic", "outcome": outcome, **evidence}
     return ObligationResult(spec.id, spec.claim, interp.to_dict(), verdict, reason, evidence, cx, None, "prove")
