@@ -24,7 +24,6 @@ PROPERTY_OF: dict[str, tuple[str, str]] = {
     "hunt.multi-lane.collision": ("collision", ""),
     "thm1.fallback-no-collision": ("collision", ""),
     "thm2.fallback-no-collision": ("collision", ""),
-    "lane.safety": ("collision", ""),
     "thm1.min-gap": ("min-gap", ""),
     "thm1.fallback-min-gap": ("min-gap", ""),
     "thm2.fallback-min-gap": ("min-gap", ""),
