@@ -13,7 +13,7 @@ from .verdicts import Row
 
 _ENV = jinja2.Environment(
     loader=jinja2.PackageLoader("provesafe.report", "templates"),
-    autoescape=jinja2.select_autoescape(["html"]),
+    autoescape=jinja2.select_autoescape(["html", "html.j2"]),
     keep_trailing_newline=True,
     undefined=jinja2.StrictUndefined,
 )
