@@ -21,10 +21,11 @@ class Called(Exception):
 
 
 def _forbid(monkeypatch: pytest.MonkeyPatch) -> None:
-    def task(job):  # type: ignore[no-untyped-def]
-        raise Called(job[1].name)
+    """Any certify run of a parameter set (one set or a grid: both end in ``_finish``) raises ``Called``."""
+    def finish(res, protocol):  # type: ignore[no-untyped-def]
+        raise Called(str((res.params or {}).get("name")))
 
-    monkeypatch.setattr(certify_command, "_task", task)
+    monkeypatch.setattr(certify_command, "_finish", finish)
 
 
 @pytest.fixture(scope="module")
