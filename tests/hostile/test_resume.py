@@ -12,7 +12,8 @@ import provesafe.certify.command as certify_command
 
 from .conftest import cli, params_file, snapshot, write
 
-BASE = ["certify", "--claim", "prediction-sound", "--claim", "braking-feasible", "--rule", "single.hv", "--interpretation", "model.hv-mpc=mpc",
+BASE = ["certify", "--claim", "prediction-sound", "--claim", "braking-feasible", "--rule", "single.hv",
+        "--interpretation", "model.hv-mpc=mpc",
         "--cells", "1", "--depth", "1", "--no-crosscheck"]
 
 
