@@ -256,13 +256,7 @@ def test_html_page_carries_findings_and_resolves_every_link(small_report: Path) 
     assert any(h.startswith("#ob-") for h in hrefs)
 
 
-@pytest.mark.parametrize("folder", [
-    COMMITTED[0],
-    pytest.param(COMMITTED[1], marks=pytest.mark.xfail(
-        reason="reports/lmk-repaired-paper/index.html was rendered before the HTML template was autoescaped "
-               "(text with '<' breaks the page); regenerate it with `provesafe report --variant lmk-repaired`",
-        strict=False)),
-], ids=lambda p: p.name)
+@pytest.mark.parametrize("folder", COMMITTED, ids=lambda p: p.name)
 def test_committed_html_pages_resolve_every_link(folder: Path) -> None:
     """The committed pages parse as HTML5 and every internal link resolves."""
     _check_html(folder)
