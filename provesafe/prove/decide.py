@@ -26,6 +26,7 @@ from flint import fmpq
 from ..claims import Claim
 from ..compile import exact_function
 from ..vocabulary import SYM
+from .lattice import cnf as lattice_cnf
 from .memo import sstr
 from .polytope import Linear, Minimum, QPoly, Region, Unsupported, minimise
 
@@ -120,42 +121,10 @@ def _is_linear_atom(e: sp.Basic, syms: tuple[sp.Symbol, ...]) -> bool:
     return isinstance(e, (sp.Max, sp.Min)) and all(_is_poly(a, syms, 1) for a in e.args)
 
 
-def _has_lattice(e: sp.Basic, syms: tuple[sp.Symbol, ...]) -> bool:
-    if isinstance(e, (sp.Max, sp.Min)):
-        return not _is_linear_atom(e, syms)
-    return any(_has_lattice(a, syms) for a in e.args)
-
-
 def _cnf(e: sp.Expr, syms: tuple[sp.Symbol, ...]) -> list[list[sp.Expr]]:
-    """Lattice normal form: e == min over clauses of max over the clause's expressions."""
-    if not _has_lattice(e, syms):
-        return [[e]]
-    if isinstance(e, sp.Add):
-        out: list[list[sp.Expr]] = [[sp.Integer(0)]]
-        for arg in e.args:
-            c = _cnf(arg, syms)
-            out = [[x + y for x in c1 for y in c2] for c1 in out for c2 in c]
-        return out
-    if isinstance(e, sp.Max):
-        out = [[]]
-        for arg in e.args:
-            c = _cnf(arg, syms)
-            out = [c1 + c2 for c1 in out for c2 in c]
-        return out
-    if isinstance(e, sp.Min):
-        return [cl for arg in e.args for cl in _cnf(arg, syms)]
-    if isinstance(e, sp.Mul):
-        const = [a for a in e.args if a.is_number]
-        rest = [a for a in e.args if not a.is_number]
-        k = sp.Mul(*const)
-        if len(rest) == 1 and k != 0:
-            inner = _cnf(rest[0], syms)
-            if k > 0:
-                return [[k * x for x in cl] for cl in inner]
-            # k < 0: -(min max) = max min (-) -> distribute into CNF
-            neg = [[k * x for x in cl] for cl in inner]  # a list of "min over" groups, all maxed
-            return [list(choice) for choice in itertools.product(*neg)]
-    raise Unsupported(f"a max/min in a non-linear position: {sp.sstr(e)[:200]}")
+    """Lattice normal form (prove/lattice.py), keeping a max/min of linear arguments as a polytope atom."""
+    return lattice_cnf(e, is_atom=lambda m: _is_linear_atom(m, syms), is_constant=lambda f: bool(f.is_number),
+                       sign=lambda k: 0 if k == 0 else (1 if k > 0 else -1))
 
 
 def _atoms(e: sp.Basic, syms: tuple[sp.Symbol, ...], out: dict[sp.Basic, None]) -> None:

@@ -143,8 +143,8 @@ def physical_search(protocol: Protocol, params: Params, row: Row) -> None:
     point["gap"] = found[0]
     names = [str(v) for v in claim.variables]
     args = [point[n] for n in names]
-    ok = all((lambda x, b=b: x > 0 if b.strict else x >= 0)(exact_function(b.expr, names)(*args))
-             for b in claim.constraints)
+    values = [(b, exact_function(b.expr, names)(*args)) for b in claim.constraints]
+    ok = all(x > 0 if b.strict else x >= 0 for b, x in values)
     bad = {lab: exact_function(m, names)(*args) for lab, m in claim.margins.items()}
     label, value = min(bad.items(), key=lambda kv: kv[1])
     if not ok or value >= 0:

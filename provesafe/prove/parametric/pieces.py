@@ -28,14 +28,12 @@ import sympy as sp
 
 from ...claims import Claim
 from ...vocabulary import SYM
+from ..lattice import cnf as lattice_cnf
+from ..polytope import Unsupported
 from . import certificate as cert
 from .polys import Cond, xrep
 
 GAP = SYM["gap"]
-
-
-class Unsupported(Exception):
-    """The claim is outside the symbolic method (a gap bound not of the form gap - L, ...)."""
 
 
 @dataclass(frozen=True)
@@ -206,35 +204,12 @@ def _sign(e: sp.Expr) -> int:
 
 
 def cnf(e: sp.Expr, state: tuple[sp.Symbol, ...]) -> list[list[sp.Expr]]:
-    """Lattice normal form: e == min over clauses of max over the clause's expressions."""
-    if not e.has(sp.Max, sp.Min):
-        return [[e]]
-    if isinstance(e, sp.Add):
-        out: list[list[sp.Expr]] = [[sp.Integer(0)]]
-        for arg in e.args:
-            c = cnf(arg, state)
-            out = [[x + y for x in c1 for y in c2] for c1 in out for c2 in c]
-        return out
-    if isinstance(e, sp.Max):
-        out = [[]]
-        for arg in e.args:
-            c = cnf(arg, state)
-            out = [c1 + c2 for c1 in out for c2 in c]
-        return out
-    if isinstance(e, sp.Min):
-        return [cl for arg in e.args for cl in cnf(arg, state)]
-    if isinstance(e, sp.Mul):
-        const = [a for a in e.args if not a.has(sp.Max, sp.Min) and not a.has(*state)]
-        rest = [a for a in e.args if a not in const]
-        k = sp.Mul(*const)
-        sgn = _sign(k)
-        if len(rest) == 1 and sgn != 0:
-            inner = cnf(rest[0], state)
-            if sgn > 0:
-                return [[k * x for x in cl] for cl in inner]
-            neg = [[k * x for x in cl] for cl in inner]
-            return [list(choice) for choice in itertools.product(*neg)]
-    raise Unsupported(f"a max/min in a non-linear position: {sp.sstr(e)[:200]}")
+    """Lattice normal form (prove/lattice.py): every max/min is expanded; a factor free of the state is a
+    constant whose sign comes from the parameters' assumptions."""
+    def constant(f: sp.Basic) -> bool:
+        return not f.has(sp.Max, sp.Min) and not f.has(*state)
+
+    return lattice_cnf(e, is_atom=lambda m: False, is_constant=constant, sign=_sign)
 
 
 def lattice(options: list[Disjunct], state: tuple[sp.Symbol, ...]) -> list[list[Disjunct]]:
