@@ -17,7 +17,7 @@ from .model import SOLVER_TOL, HorizonModel, MPCState, Piece, _pieces_of, _subs,
 from .objectives import Objective, objective_targets
 from .recheck import RECHECK_TOL, MPCResult, _finish
 from .reference import _cvxpy_constraints
-from .status import Outcome, SolveStatus, classify
+from .status import Outcome, SolveStatus, classify, solve_quietly
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +81,7 @@ def solve_lane_change_cvxpy(lc: LaneChangeModel, objective: Objective, state: MP
     start = time.perf_counter()
     prob = cp.Problem(cp.Minimize(obj), cons)
     try:
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL, tol_feas=SOLVER_TOL)
+        solve_quietly(prob, solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL, tol_feas=SOLVER_TOL)
         status = classify(prob.status, "cvxpy/clarabel")
     except cp.error.SolverError as exc:
         status = SolveStatus(Outcome.UNKNOWN, f"solver-error: {exc}", "cvxpy/clarabel")

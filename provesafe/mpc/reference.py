@@ -13,7 +13,7 @@ import numpy as np
 from .model import SOLVER_TOL, HorizonModel, MPCState, rhs_values
 from .objectives import Objective, objective_targets
 from .recheck import MPCResult, _finish
-from .status import Outcome, SolveStatus, classify
+from .status import Outcome, SolveStatus, classify, solve_quietly
 
 
 @dataclass
@@ -99,8 +99,8 @@ def _solve_prepared(prob: Any, model: HorizonModel, state: MPCState, target: np.
     if target is not None:
         prob.params["target"].value = target
     try:
-        prob.problem.solve(solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
-                           tol_feas=SOLVER_TOL)
+        solve_quietly(prob.problem, solver=cp.CLARABEL, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
+                      tol_feas=SOLVER_TOL)
         status = classify(prob.problem.status, "cvxpy/clarabel")
     except cp.error.SolverError as exc:
         status = SolveStatus(Outcome.UNKNOWN, f"solver-error: {exc}", "cvxpy/clarabel")

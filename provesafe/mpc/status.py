@@ -9,6 +9,7 @@ are understood.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -61,3 +62,14 @@ def classify(status: Any, solver: str = "") -> SolveStatus:
     raw = str(status)
     key = raw.rsplit(".", 1)[-1].strip().lower()
     return SolveStatus(_TABLE.get(key, Outcome.UNKNOWN), raw, solver)
+
+
+def solve_quietly(problem: Any, **options: Any) -> None:
+    """``problem.solve(**options)`` for a cvxpy problem, without cvxpy's "Solution may be inaccurate" warning.
+
+    An ``*_inaccurate`` status is mapped to UNKNOWN by :func:`classify` and every plan is re-checked, so the
+    warning says nothing the result does not, and would only be noise on the user's terminal.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+        problem.solve(**options)
