@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from importlib import resources
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -18,21 +19,15 @@ import pytest
 
 from provesafe.cli import main
 
-PAPER = """name = "paper"
-h = 0.01
-d_min = 2
-horizon = 10
-lane_width = 3.7
-vehicle_length = 4.5
-[iv]
-a_min = -8
-a_max = 4
-v_max = 42
-[hv]
-a_min = -6
-a_max = 4
-v_max = 42
-"""
+def _shipped_paper_params() -> str:
+    """The shipped paper.toml without comments and blank lines, so that tests can edit one ``key = value`` line
+    (and ``v_max = 42\n[hv]``) by plain replacement; read from the package, never re-typed."""
+    text = (resources.files("provesafe") / "data" / "params" / "paper.toml").read_text(encoding="utf-8")
+    lines = (line.split("#", 1)[0].rstrip() for line in text.splitlines())
+    return "".join(f"{line}\n" for line in lines if line)
+
+
+PAPER = _shipped_paper_params()
 
 
 @pytest.fixture(scope="session", autouse=True)
