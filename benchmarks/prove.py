@@ -8,8 +8,11 @@ whole runs are timed, in the same run, on the tree of git revision REV (exported
 the verdicts of both trees are compared (``benchmarks/verdicts_same.py``). The machine's load average is
 recorded before and after.
 
-Run: PYTHONPATH=. python benchmarks/prove.py [--no-z3] [--no-per-obligation] [--baseline REV]
-(writes benchmarks/results/prove.json)
+The symbolic run (``prove --symbolic``, every admissible parameter set, 2 workers) is timed beside the per-set
+runs unless ``--no-symbolic``.
+
+Run: PYTHONPATH=. python benchmarks/prove.py [--no-z3] [--no-per-obligation] [--no-symbolic] [--baseline REV]
+(writes benchmarks/results/prove.json; with --no-per-obligation, prove-whole-symbolic.json)
 """
 
 from __future__ import annotations
@@ -46,6 +49,24 @@ def _whole_run(jobs: int, root: Path = ROOT) -> dict[str, float]:
     return {"wall_s": round(float(wall), 2), "cpu_s": round(float(cpu), 2)}
 
 
+def _symbolic_run(jobs: int, root: Path = ROOT) -> dict[str, Any]:
+    """Wall and CPU time [s] of ``prove --symbolic`` (every obligation, every admissible parameter set) in a fresh
+    interpreter, on the tree *root*, with its outcome counts."""
+    code = ("import time, resource, collections; from provesafe.catalog import get_protocol; "
+            "from provesafe.prove.parametric.run import run_prove_symbolic; "
+            "t = time.perf_counter(); c = time.process_time(); "
+            f"r = run_prove_symbolic(get_protocol('lmk'), jobs={jobs}); "
+            "ch = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "n = collections.Counter(x.evidence.get('outcome', x.verdict.value) for x in r.results); "
+            "print(' '.join(f'{k}={v}' for k, v in sorted(n.items()))); "
+            "print(time.perf_counter() - t, time.process_time() - c + ch.ru_utime + ch.ru_stime)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    *_, outcomes, times = out.stdout.strip().splitlines()
+    wall, cpu = times.split()
+    return {"wall_s": round(float(wall), 2), "cpu_s": round(float(cpu), 2), "outcomes": outcomes}
+
+
 def _command(jobs: int, root: Path, dest: Path) -> float:
     """Wall time [s] of ``provesafe prove --format json --workers JOBS`` (imports included); output in *dest*."""
     t = time.perf_counter()
@@ -63,8 +84,9 @@ def _export(rev: str, dest: Path) -> Path:
     return dest
 
 
-def whole_runs(baseline: str | None) -> dict[str, Any]:
-    """The whole runs of this tree (and of *baseline*'s, side by side), with the command's verdicts compared."""
+def whole_runs(baseline: str | None, symbolic: bool = True) -> dict[str, Any]:
+    """The whole runs of this tree (and of *baseline*'s, side by side), with the command's verdicts compared;
+    with *symbolic*, the symbolic run (every parameter set) of this tree beside them."""
     import tempfile
 
     out: dict[str, Any] = {"load_before": os.getloadavg()}
@@ -78,6 +100,8 @@ def whole_runs(baseline: str | None) -> dict[str, Any]:
             for j in (1, 2):
                 rec[f"run_prove_{j}_worker"] = _whole_run(j, root)
             rec["command_2_workers_wall_s"] = _command(2, root, Path(tmp) / f"{len(out)}-2.json")
+            if symbolic and name == "this tree":
+                rec["symbolic_2_workers"] = _symbolic_run(2, root)
             out[name] = rec
             print(f"{name:24s} " + ", ".join(f"{k} {v}" for k, v in rec.items()))
         if baseline:
@@ -127,7 +151,7 @@ def main() -> None:
     exact_total = sum(float(r["seconds"]) for r in rows)
     z3_total = sum(float(r["z3_seconds"]) for r in rows)
     print(f"{'total (exact + z3)':30s} {total:8.2f} s   exact {exact_total:.2f} s, z3 {z3_total:.2f} s")
-    whole = whole_runs(baseline)
+    whole = whole_runs(baseline, symbolic="--no-symbolic" not in sys.argv)
     import datetime
 
     out = {"benchmark": "prove", "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="minutes"),
@@ -135,7 +159,9 @@ def main() -> None:
            "python": platform.python_version(), "load_average_at_start": load0, "total_seconds": round(total, 3),
            "exact_seconds": round(exact_total, 3), "z3_seconds": round(z3_total, 3),
            "whole_runs": whole, "rows": rows}
-    path = Path(__file__).resolve().parent / "results" / "prove.json"
+    # a run without the per-obligation table keeps the full table's file as it is
+    name = "prove-whole-symbolic.json" if not rows else "prove.json"
+    path = Path(__file__).resolve().parent / "results" / name
     write_json_atomic(path, out)
 
 
