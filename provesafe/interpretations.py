@@ -227,5 +227,18 @@ def readings(ambiguities: Iterable[str], base: Interpretation | None = None) -> 
             axes.append([amb.default] + [o for o in amb.options if o != amb.default])
     out = []
     for combo in itertools.product(*axes):
-        out.append(Interpretation(dict(zip(ids, combo, strict=True))))
+        choices = dict(zip(ids, combo, strict=True))
+        if not any(all(choices.get(k) == v for k, v in rule.items()) and not all(base.choices.get(k) == v
+                                                                                   for k, v in rule.items())
+                   for rule in SAME_AS_ANOTHER):
+            out.append(Interpretation(choices))
     return out
+
+
+SAME_AS_ANOTHER: tuple[dict[str, str], ...] = (
+    # d0.initial=floored floors the initial condition; d0.sign=floor has already floored D0_s everywhere, so
+    # with it the reading is d0.initial=as-mpc's, and no engine decides it twice
+    {"d0.initial": "floored", "d0.sign": "floor"},
+)
+"""Combinations of options that make the same claims as another reading: ``readings`` leaves them out (unless
+the caller's *base* chose them explicitly), so that every engine decides the same set of readings."""

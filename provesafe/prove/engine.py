@@ -147,8 +147,6 @@ def obligation_results(oid: str, protocol: Protocol, params: Params,
         deps = sorted(spec.deps)
     base = interpretation or Interpretation()
     rs = readings(deps, interpretation) if interpretation is None else [base.restricted(deps)]
-    # d0.initial=floored adds nothing to d0.sign=floor (already floored everywhere): that reading is not decided twice
-    rs = [r for r in rs if not (r.choices.get("d0.initial") == "floored" and r.get("d0.sign") == "floor")] or rs
     if spec.build is not None:
         return [run_obligation(spec, protocol, params, interp) for interp in rs]
     # a dedicated decision (fallback, lane) whose problem is identical under two readings is decided once

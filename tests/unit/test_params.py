@@ -129,3 +129,16 @@ def test_shipped_grid_loads() -> None:
     from provesafe.params import DATA_DIR
 
     assert 6 == len(load_grid(DATA_DIR / "grids" / "grid-example.toml"))
+
+
+def test_a_reading_that_makes_the_same_claims_as_another_is_left_out() -> None:
+    """d0.initial=floored with d0.sign=floor is d0.initial=as-mpc's reading: no engine decides it twice, but a
+    user who names both explicitly gets it."""
+    from provesafe.interpretations import Interpretation, readings
+
+    rs = [r.choices for r in readings(["d0.initial", "d0.sign"])]
+    assert {"d0.initial": "floored", "d0.sign": "floor"} not in rs
+    assert {"d0.initial": "as-mpc", "d0.sign": "floor"} in rs
+    assert {"d0.initial": "floored", "d0.sign": "raw"} in rs
+    both = Interpretation({"d0.initial": "floored", "d0.sign": "floor"})
+    assert [both.choices] == [r.choices for r in readings(["d0.initial", "d0.sign"], both)]
