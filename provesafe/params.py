@@ -388,10 +388,11 @@ def _flat_items(data: Mapping[str, Any], prefix: str = "") -> Iterable[tuple[str
             yield f"{prefix}{k}", v
 
 
-def load_grid(name_or_path: str | Path) -> list[Params]:
+def load_grid(name_or_path: str | Path, max_sets: int = 10_000) -> list[Params]:
     """Load a parameter grid: the params keys with lists as values, expanded as a Cartesian product.
 
-    Scalars are held fixed. Each set is named ``<grid name>-<index>``; at most 10,000 sets.
+    Scalars are held fixed. Each set is named ``<grid name>-<index>``; at most *max_sets* sets (a too large grid
+    is refused naming its lists; a set that fails validation is refused naming the set, its values and the key).
     """
     path = resolve_params_path(name_or_path)
     src = str(path)
@@ -409,8 +410,10 @@ def load_grid(name_or_path: str | Path) -> list[Params]:
     total = 1
     for _, vals in axes:
         total *= len(vals)
-    if total > 10_000:
-        raise InvalidParams(f"the grid has {total} parameter sets; at most 10000 are allowed", source=src,
+    if total > max_sets:
+        sizes = " x ".join(f"{key} ({len(vals)} values)" for key, vals in axes)
+        raise InvalidParams(f"the grid has {total} parameter sets ({sizes}); at most {max_sets} are allowed",
+                            source=src, field=max(axes, key=lambda a: len(a[1]))[0], value=None,
                             hint="Use fewer values per key.")
     out = []
     for i, combo in enumerate(itertools.product(*(vals for _, vals in axes))):
@@ -418,7 +421,13 @@ def load_grid(name_or_path: str | Path) -> list[Params]:
         for (key, _), value in zip(axes, combo, strict=True):
             _set_path(d, key, value)
         d["name"] = f"{base}-{i}" if axes else base
-        out.append(params_from_mapping(d, source=src))
+        try:
+            out.append(params_from_mapping(d, source=src))
+        except InvalidParams as exc:  # name the set: which combination of the lists is not acceptable
+            where = ", ".join(f"{key} = {_short(value)}" for (key, _), value in zip(axes, combo, strict=True))
+            exc.message = f"in parameter set {d['name']!r} ({where}): {exc.message}"
+            exc.args = (exc.paragraph(),)
+            raise
     return out
 
 

@@ -280,6 +280,12 @@ def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | Non
     """
     names = [n for n in STAGES if n in settings.stages]
     done: dict[str, tuple[stages.StageOutcome, float]] = {}
+    if settings.in_process:  # one after another, in stage order (a grid report: one set per worker)
+        for name in names:
+            done[name] = _timed_stage(name, protocol, params, interp, settings, root)
+            if progress:
+                progress(name)
+        return done
     bar = _Bar(names) if sys.stderr.isatty() else None
     import multiprocessing
 

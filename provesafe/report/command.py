@@ -82,8 +82,15 @@ def run_report(args: argparse.Namespace) -> int:
     from ..safeio import require_component
     from .build import REPORT_KIND, check_out_dir
 
+    if not args.grid:
+        for flag, given in (("--resume", args.resume), ("--scheduler", args.scheduler)):
+            if given:
+                raise UsageError("applies to a grid report only", field=flag, value=str(given),
+                                 hint="Use it with --grid G.")
     common = load_common(args)
     settings = _settings(args)
+    if args.grid:
+        return _run_grid(args, common, settings)
     many = len(common.params) > 1
     if args.update_readme and many:
         raise UsageError("takes the summary of one report, but --grid makes several", field="--update-readme",
@@ -126,6 +133,30 @@ def run_report(args: argparse.Namespace) -> int:
         update_readme(Path(args.update_readme), results[0])
     emit(common.fmt, payload, "\n".join(text))
     return EXIT_REFUTED if any(r.refuted for r in results) else EXIT_OK
+
+
+def _run_grid(args: argparse.Namespace, common: Any, settings: Settings) -> int:
+    """``report --grid``: a report folder per set, then the index (report/grid/)."""
+    from .grid.plan import make_plan
+    from .grid.run import run_grid
+
+    if args.update_readme:
+        raise UsageError("takes the summary of one report, but --grid makes several", field="--update-readme",
+                         value=args.update_readme, hint="Use --params for the README's report.")
+    plan = make_plan(common.protocol, common.params, out=Path(args.out) if args.out else None,
+                     interpretation=common.interpretation, settings=settings, force=args.force, grid=args.grid)
+    res = run_grid(plan, workers=settings.workers, scheduler=args.scheduler, resume=args.resume, force=args.force)
+    payload = {"out": str(plan.out), "index": res.index,
+               "sets": [o.to_dict() | {"resumed": o.resumed} for o in res.outcomes]}
+    lines = [f"grid report written to {plan.out}/index.html ({plan.out}/index.md, index.json): "
+             f"{len(res.outcomes)} sets, {sum(o.resumed for o in res.outcomes)} kept from an earlier run"]
+    for row in res.index["sets"]:
+        held = [p for p, st in row["properties"].items() if st == "holds"]
+        refuted = [p for p, st in row["properties"].items() if st == "refuted"]
+        lines.append(f"  {row['name']} ({', '.join(f'{k}={v}' for k, v in row['values'].items())}): "
+                     f"holds: {', '.join(held) or '-'}; REFUTED: {', '.join(refuted) or '-'}")
+    emit(common.fmt, payload, "\n".join(lines))
+    return EXIT_REFUTED if res.refuted else EXIT_OK
 
 
 def _check_readme(path: Path) -> None:
@@ -242,7 +273,9 @@ def _budget_args(p: argparse.ArgumentParser) -> None:
                    help="stored counterexamples the hunt replays first (default: ./counterexamples if it exists; "
                    "'none': no replay of stored files)")
     p.add_argument("--update-readme", metavar="FILE", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--workers", default="2", metavar="N", help="processes running the stages side by side (default 2)")
+    p.add_argument("--workers", default="2", metavar="N",
+                   help="processes running the stages side by side (default 2); with --grid: parameter sets "
+                        "reported side by side, each set's stages one after another")
     p.add_argument("--force", action="store_true",
                    help="replace a non-empty --out folder that is not a previous report/audit (a file is never "
                         "replaced)")
@@ -252,6 +285,12 @@ def register(sub: Any) -> None:
     p = sub.add_parser("report", help="the full verification report (no arguments: the paper's protocol and params)")
     add_common(p, grid=True)
     _budget_args(p)
+    p.add_argument("--resume", action="store_true",
+                   help="with --grid: keep the sets an earlier run into --out finished with the same params values, "
+                        "protocol, readings, stages and budgets (anything else is reported again)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="with --grid: report the sets on this dask.distributed scheduler (tcp://host:8786) instead "
+                        "of --workers local processes; the workers must see --out")
     p.set_defaults(func=run_report)
     a = sub.add_parser("audit", help="audit a protocol variant against a baseline (default: the paper's lmk)")
     a.add_argument("VARIANT", help="a variant TOML file or shipped variant name")

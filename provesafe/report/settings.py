@@ -24,6 +24,9 @@ class Settings:
     replays first, like Hypothesis's example database (None: none)."""
     obligations: tuple[str, ...] = ()
     """The prove obligations to decide (empty: all); small reports and audits for tests."""
+    in_process: bool = False
+    """Run the stages one after another in this process instead of one fresh process per stage: a grid report
+    runs one parameter set per worker (a daemonic Dask or pool worker cannot start processes of its own)."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "hunt_examples": self.hunt_examples, "certify_cells": self.certify_cells,
