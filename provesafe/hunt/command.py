@@ -41,6 +41,10 @@ def register(sub: Any) -> None:
                    help="directory of counterexample files: stored ones are replayed first, new ones are "
                         "written here (default: counterexamples)")
     p.add_argument("--no-write", action="store_true", help="do not write counterexample files")
+    p.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="hunt the properties side by side on this dask.distributed scheduler (tcp://host:8786), one "
+                        "task per property: the same results as the local run (the default) for the same --seed and "
+                        "--max-examples; counterexample files are written by this process")
     p.set_defaults(func=run_hunt)
 
     r = sub.add_parser("replay", help="re-run counterexample files in exact arithmetic",
@@ -90,7 +94,7 @@ def run_hunt(args: argparse.Namespace) -> int:
         writable_dir(args.out, field="--out")
     result = hunt(common.protocol, common.params, common.interpretation, properties=args.property,
                   max_examples=max_examples, budget_s=_budget(args.budget), seed=_seed(args.seed),
-                  out_dir=args.out, scenario_kinds=args.kind, write=not args.no_write)
+                  out_dir=args.out, scenario_kinds=args.kind, write=not args.no_write, scheduler=args.scheduler)
     text = result.text()
     if common.interpretation is None:
         text += "\n(interpretation: the default reading of every ambiguity; use --interpretation to hunt another)"

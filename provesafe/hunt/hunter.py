@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ..errors import ProvesafeError, UnknownName, did_you_mean
 from ..interpretations import Interpretation
@@ -135,7 +137,7 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
          scenario_kinds: Sequence[str] | None = None, max_steps: int | None = None,
          shrink_limit: int = DEFAULT_SHRINK_LIMIT, replay_known: bool = True, rehunt_known: bool = False,
          write: bool = True, plot: bool = True, batch: bool = True,
-         iv_choices: Sequence[str] = IV_CHOICES) -> HuntResult:
+         iv_choices: Sequence[str] = IV_CHOICES, scheduler: Any = None) -> HuntResult:
     """Hunt for violations of *properties* of *protocol* under *params* and *interpretation*.
 
     max_examples: generated scenarios per property (the deterministic budget); budget_s: a
@@ -147,6 +149,8 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
     choices, single lane) on it, the others on the reference simulator. Either way a failing case
     is written only after its exact (Fraction) replay on the reference engine confirms it.
     iv_choices: the IVs' choices among feasible MPC solutions the space draws from (``terms.IV_CHOICES``).
+    scheduler: a Dask scheduler address or ``Client``: one task per property there (``hunt_property``), the same
+    searches as in this process (the default); found counterexamples are written by this process either way.
     """
     t0 = time.perf_counter()
     interp = interpretation or Interpretation()
@@ -157,9 +161,7 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
     if not properties and any(k in MULTI_LANE_KINDS for k in kinds):
         properties = (*DEFAULT_PROPERTIES, "lane-change")
     props = _check_properties(properties)
-    space = ScenarioSpace(protocol, tuple(plist), interp, kinds, iv_choices=tuple(iv_choices))
-    if max_steps:
-        space.max_steps = max_steps
+    ScenarioSpace(protocol, tuple(plist), interp, kinds, iv_choices=tuple(iv_choices))  # bad kinds: fail now
     phases_run: list[str] = []
     stored = ReplayPhase()
     if out_dir is not None and replay_known:
@@ -167,7 +169,8 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
         phases_run.append("replay")
     deadline = None if budget_s is None else t0 + budget_s
     results: dict[str, PropertyHunt] = {}
-    for n, prop in enumerate(props):
+    todo = []
+    for prop in props:
         known = stored.known(prop)
         if known and not rehunt_known:
             ph = PropertyHunt(prop, status="known", phases=["replay"], file=known[0].path,
@@ -175,43 +178,83 @@ def hunt(protocol: Protocol, params: Params | Sequence[Params], interpretation: 
             ph.counterexample, ph.replay = known[0].counterexample, known[0].result
             results[prop] = ph
             continue
-        t1 = time.perf_counter()
-        prop_deadline = None
-        if deadline is not None:
-            prop_deadline = t1 + max(0.0, deadline - t1) / (len(props) - n)
-        ph, failures = search_property(space, prop, protocol, interp, max_examples=max_examples, seed=seed,
-                                       deadline=prop_deadline, shrink_limit=shrink_limit, batch=batch)
+        todo.append(prop)
+
+    def job(prop: str, share_s: float | None) -> PropertyJob:
+        return PropertyJob(protocol, tuple(plist), interp, kinds, tuple(iv_choices), max_steps, prop, max_examples,
+                           seed, share_s, shrink_limit, batch)
+
+    if scheduler is None:  # one property after another, each with its share of the time left
+        for n, prop in enumerate(todo):
+            share = None if deadline is None else max(0.0, deadline - time.perf_counter()) / (len(todo) - n)
+            results[prop] = hunt_property(job(prop, share))
+    else:  # one task per property on the Dask cluster; the same searches, each with an equal share of the time
+        from ..parallel import executor
+
+        share = None if budget_s is None else budget_s / max(1, len(todo))
+        with executor(scheduler=scheduler) as mapper:
+            for prop, ph in zip(todo, mapper(hunt_property, [job(p, share) for p in todo]), strict=True):
+                results[prop] = ph
+    for prop in todo:  # found counterexamples are written here, by this process, in property order
+        _store(results[prop], protocol, out_dir if write else None, plot)
+    results = {p: results[p] for p in props}
+    for ph in results.values():
         for phase in ph.phases:
             if phase not in phases_run:
                 phases_run.append(phase)
-        if failures:
-            _confirm(ph, failures, protocol, interp, seed, out_dir if write else None, plot, phases_run)
-        if ph.status == "float-only" and "generate" not in ph.phases and ph.examples < max_examples:
-            # a corner hit the exact replay did not confirm (e.g. a float rounding at the boundary): search on
-            # with Hypothesis for the rest of the budget, then confirm again
-            more, failures = search_property(space, prop, protocol, interp, max_examples=max_examples - ph.examples,
-                                             seed=seed, deadline=prop_deadline, shrink_limit=shrink_limit,
-                                             batch=batch, corners=False)
-            merge(ph, more)
-            for phase in more.phases:
-                if phase not in phases_run:
-                    phases_run.append(phase)
-            if failures:
-                _confirm(ph, failures, protocol, interp, seed, out_dir if write else None, plot, phases_run)
-        ph.seconds = time.perf_counter() - t1
-        results[prop] = ph
     return HuntResult(protocol.id, protocol.hash(), [p.name for p in plist], interp.name, seed, max_examples, budget_s,
                       budget_s is None, kinds, results, stored, [p.file for p in results.values()
                                                                   if p.status == "new" and p.file],
                       time.perf_counter() - t0, phases_run)
 
 
+@dataclass(frozen=True)
+class PropertyJob:
+    """The hunt for one property: everything ``hunt_property`` needs (picklable: a Dask task)."""
 
-def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int,
-             out_dir: str | Path | None, plot: bool, phases_run: list[str]) -> None:
-    """Exact re-check of the failing cases, most shrunk first; write the first confirmed one."""
-    if "exact-check" not in phases_run:
-        phases_run.append("exact-check")
+    protocol: Protocol
+    params: tuple[Params, ...]
+    interpretation: Interpretation
+    kinds: tuple[str, ...]
+    iv_choices: tuple[str, ...]
+    max_steps: int | None
+    property: str
+    max_examples: int
+    seed: int
+    budget_s: float | None
+    """Wall-clock seconds for this property from its start (None: none; then deterministic)."""
+    shrink_limit: int
+    batch: bool
+
+
+def hunt_property(job: PropertyJob) -> PropertyHunt:
+    """Search one property and confirm a failure exactly; writes nothing (``_store`` does, in the caller)."""
+    t1 = time.perf_counter()
+    space = ScenarioSpace(job.protocol, job.params, job.interpretation, job.kinds, iv_choices=job.iv_choices)
+    if job.max_steps:
+        space.max_steps = job.max_steps
+    prop, interp, protocol = job.property, job.interpretation, job.protocol
+    deadline = None if job.budget_s is None else t1 + job.budget_s
+    ph, failures = search_property(space, prop, protocol, interp, max_examples=job.max_examples, seed=job.seed,
+                                   deadline=deadline, shrink_limit=job.shrink_limit, batch=job.batch)
+    if failures:
+        _confirm(ph, failures, protocol, interp, job.seed)
+    if ph.status == "float-only" and "generate" not in ph.phases and ph.examples < job.max_examples:
+        # a corner hit the exact replay did not confirm (e.g. a float rounding at the boundary): search on
+        # with Hypothesis for the rest of the budget, then confirm again
+        more, failures = search_property(space, prop, protocol, interp, max_examples=job.max_examples - ph.examples,
+                                         seed=job.seed, deadline=deadline, shrink_limit=job.shrink_limit,
+                                         batch=job.batch, corners=False)
+        merge(ph, more)
+        if failures:
+            _confirm(ph, failures, protocol, interp, job.seed)
+    ph.seconds = time.perf_counter() - t1
+    return ph
+
+
+def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int) -> None:
+    """Exact re-check of the failing cases, most shrunk first; the first confirmed one becomes the property's
+    counterexample (status ``new`` until ``_store`` finds it stored already)."""
     ph.phases.append("exact-check")
     for case in reversed(failures):
         rr = check_exact(protocol, case.params, interp, case.scenario, ph.property)
@@ -224,22 +267,26 @@ def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp:
                             Found("hunt", seed, "shrink" if "shrink" in ph.phases else "generate", ph.examples,
                                   case.kind), _protocol_file(protocol), margin_bounds=rr.margin_bounds)
         ph.counterexample, ph.replay, ph.message = cx, rr, rr.message
-        if out_dir is None:
-            ph.status = "new"
-            return
-        path = Path(out_dir) / cx.relative_path()
-        if path.exists():
-            ph.status, ph.file = "known", str(path)
-            ph.message += " (the same counterexample is already stored)"
-            return
-        wr = write_counterexample(cx, out_dir, protocol=protocol, checked=rr, plot=plot)
-        if "write" not in phases_run:
-            phases_run.append("write")
-        ph.phases.append("write")
-        ph.status, ph.file = "new", str(wr.path)
+        ph.status = "new"
         return
     ph.status = "float-only"
     ph.message = f"{len(failures)} failing float scenario(s) were not confirmed by the exact replay"
+
+
+def _store(ph: PropertyHunt, protocol: Protocol, out_dir: str | Path | None, plot: bool) -> None:
+    """Write a newly confirmed counterexample to *out_dir* (None: nothing written, it stays ``new``); the same
+    file stored already makes it ``known``."""
+    cx = ph.counterexample
+    if ph.status != "new" or cx is None or out_dir is None or ph.file is not None:
+        return
+    path = Path(out_dir) / cx.relative_path()
+    if path.exists():
+        ph.status, ph.file = "known", str(path)
+        ph.message += " (the same counterexample is already stored)"
+        return
+    wr = write_counterexample(cx, out_dir, protocol=protocol, checked=ph.replay, plot=plot)
+    ph.phases.append("write")
+    ph.status, ph.file = "new", str(wr.path)
 
 
 def _protocol_file(protocol: Protocol) -> str | None:

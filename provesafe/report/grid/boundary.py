@@ -56,11 +56,9 @@ def results_path(protocol_id: str) -> Path:
     return Path("proofs") / protocol_id / "symbolic" / "results.json"
 
 
-def load_partitions(protocol: Any) -> tuple[dict[tuple[str, str], Partition], str]:
+def load_partitions(protocol: Any) -> tuple[dict[tuple[str, str], Any], str]:
     """The symbolic verdicts of *protocol* by (obligation id, reading key), and a note when there are none."""
     from ...errors import UsageError
-    from ...expr import parse_expression
-    from ...prove.parametric.certificate import symbols
     from ...safeio import load_json
 
     path = results_path(protocol.id)
@@ -74,23 +72,50 @@ def load_partitions(protocol: Any) -> tuple[dict[tuple[str, str], Partition], st
     if not isinstance(doc, dict) or doc.get("protocol_hash") != protocol.hash():
         return {}, f"the symbolic verdicts {path.as_posix()} are of another definition of protocol {protocol.id} " \
                    "(hash differs), so no boundary is drawn"
-    names = symbols()
-    out: dict[tuple[str, str], Partition] = {}
-    for o in doc.get("obligations") or []:
+    out: dict[tuple[str, str], Any] = {}
+    try:
+        for o in doc.get("obligations") or []:
+            if o["outcome"] in ("condition", "partial"):
+                out[(str(o["id"]), reading_key(dict(o.get("interpretation") or {})))] = o
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        return {}, f"the symbolic verdicts {path.as_posix()} are malformed ({exc.__class__.__name__})"
+    return Partitions(out, path.as_posix()), ""
+
+
+class Partitions(dict):  # type: ignore[type-arg]
+    """The symbolic verdicts by (obligation id, reading key); each parsed into a ``Partition`` when first asked
+    for (the file holds hundreds; a grid needs a few)."""
+
+    def __init__(self, raw: dict[tuple[str, str], Any], source: str) -> None:
+        super().__init__(raw)
+        self.source = source
+
+    def get(self, key: Any, default: Any = None) -> Any:
+        raw = super().get(key)
+        if raw is None:
+            return default
+        if not isinstance(raw, Partition):
+            raw = self._parse(raw)
+            self[key] = raw
+        return raw
+
+    def _parse(self, o: dict[str, Any]) -> Partition | None:
+        from ...errors import ProvesafeError
+        from ...expr import parse_expression
+        from ...prove.parametric.certificate import symbols
+
+        names = symbols()
         try:
             part = Partition(str(o["id"]), dict(o.get("interpretation") or {}), str(o["outcome"]),
                              str(o.get("statement", "")))
-            if part.outcome not in ("condition", "partial"):
-                continue
             for c in o.get("cells") or []:
-                conds = [(parse_expression(str(text), field="cell condition", source=path.as_posix(),
-                                           allowed=names), bool(strict)) for text, strict in c["exprs"]]
+                conds = [(parse_expression(str(text), field="cell condition", source=self.source, allowed=names),
+                          bool(strict)) for text, strict in c["exprs"]]
                 part.cells.append(Cell(str(c["status"]), conds, "; ".join(map(str, c.get("conditions") or [])),
                                        str(c.get("horizon", "N >= 1")), bool(c.get("d_min_zero"))))
-        except (KeyError, TypeError, ValueError) as exc:
-            return {}, f"the symbolic verdicts {path.as_posix()} are malformed ({exc.__class__.__name__})"
-        out[(part.id, reading_key(part.interpretation))] = part
-    return out, ""
+        except (KeyError, TypeError, ValueError, ProvesafeError):  # a malformed entry: no boundary for it
+            return None
+        return part
 
 
 def reading_key(interp: dict[str, str]) -> str:

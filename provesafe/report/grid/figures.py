@@ -9,6 +9,7 @@ curve is the cells' exact conditions evaluated on a mesh (a drawing: the verdict
 
 from __future__ import annotations
 
+import itertools
 import json
 from fractions import Fraction
 from pathlib import Path
@@ -79,79 +80,92 @@ def _reading(interp: dict[str, str]) -> str:
     return ", ".join(f"{k}={v}" for k, v in sorted(interp.items())) or "no ambiguity"
 
 
-def draw_maps(plan: GridPlan, rows: list[dict[str, Any]], docs: list[dict[str, Any]], folder: Path) -> list[dict[str, Any]]:
-    """Write ``folder/map-<property>.png`` per property and return their index entries (no times, no floats
-    beyond the drawing)."""
+def draw_maps(plan: GridPlan, rows: list[dict[str, Any]], docs: list[dict[str, Any]],
+              folder: Path) -> list[dict[str, Any]]:
+    """Write ``folder/maps.png`` (one panel per property) and return the index entries per property (no times,
+    no floats beyond the drawing)."""
     axes = plot_axes(plan)
     if axes is None:
         why = ("the grid varies no parameter" if not plan.axes else
                f"the grid varies {len(plan.axes)} parameters ({', '.join(a.key for a in plan.axes)}); maps are "
                "drawn for one or two")
-        return [{"property": p, "figure": None, "note": why, "boundaries": []} for p in PROPERTIES]
+        return [{"property": p, "figure": None, "note": why, "boundaries": [], "curves": []} for p in PROPERTIES]
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     partitions, note = load_partitions(plan.protocol)
     x, y = axes
+    symbolic = bool(partitions) and x in AXIS_SYMBOL and (y is None or y in AXIS_SYMBOL)
+    if partitions and not symbolic:
+        note = "no parameter of the symbolic run is plotted, so no boundary is drawn"
     xv = [float(_value(v)) for v in _axis(plan, x)]
     yv = [float(_value(v)) for v in _axis(plan, y)] if y else [0.0] * len(plan.sets)
     folder.mkdir(parents=True, exist_ok=True)
+    fig, grid = plt.subplots(2, 3, figsize=(11, 6.4) if y else (11, 3.6), squeeze=False)
+    panels = list(grid.flat)
     out = []
-    for prop in PROPERTIES:
-        symbolic = partitions and x in AXIS_SYMBOL and (y is None or y in AXIS_SYMBOL)
+    for prop, ax in zip(PROPERTIES, panels, strict=False):
         bounds = boundaries_for(plan, docs, prop, axes, partitions) if symbolic else []
-        fig, ax = plt.subplots(figsize=(6.4, 4.8) if y else (6.4, 2.4))
         _squares(ax, xv, yv, [r["properties"][prop] for r in rows])
-        drawn = []
-        if bounds:
-            xs, ys = _mesh(xv, yv, x, y)
-            seen: dict[bytes, int] = {}
-            for b in bounds:
-                field = status_field(b["_part"], plan.sets[0], xs, ys, AXIS_SYMBOL[x],
-                                     AXIS_SYMBOL.get(y) if y else None)
-                if field is None or not np.isfinite(field).any():
-                    b["drawn"] = False
-                    continue
-                sig = np.nan_to_num(field, nan=9.0).tobytes()
-                if sig in seen:
-                    b["drawn"] = True
-                    b["same_curve_as"] = drawn[seen[sig]]["label"]
-                    continue
-                if len(drawn) >= MAX_CURVES or np.nanmin(field) == np.nanmax(field):
-                    b["drawn"] = False
-                    continue
-                style = LINES[len(drawn)]
-                ax.contour(xs, ys, np.nan_to_num(field, nan=0.0), levels=[-0.5, 0.5], colors=style[0],
-                           linestyles=_ls(style), linewidths=1.2)
-                n = len(b["readings"])
-                label = f"{b['id']} [{_reading(b['readings'][0])}]" if n == 1 else f"{b['id']} ({n} readings)"
-                seen[sig] = len(drawn)
-                drawn.append({"label": label, "style": style})
-                b["drawn"] = True
-        handles = [Patch(facecolor=c, edgecolor="#555555", label=s) for s, c in COLOURS.items()]
-        handles += [matplotlib.lines.Line2D([], [], color=d["style"][0], linestyle=_ls(d["style"]),
-                                            label=_clip(d["label"])) for d in drawn]
-        ax.legend(handles=handles, fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
-        ax.set_xlabel(_label(x))
+        drawn = _curves(ax, plan, bounds, xv, yv, x, y)
+        if drawn:
+            ax.legend(handles=[Line2D([], [], color=d["style"][0], linestyle=_ls(d["style"]), label=_clip(d["label"]))
+                               for d in drawn], fontsize=6, loc="upper right")
+        ax.set_xlabel(_label(x), fontsize=8)
         if y:
-            ax.set_ylabel(_label(y))
+            ax.set_ylabel(_label(y), fontsize=8)
         else:
             ax.set_yticks([])
-        ax.set_title(TITLES[prop], fontsize=9)
-        path = folder / f"map-{prop}.png"
-        fig.savefig(path, dpi=90, bbox_inches="tight", metadata={"Software": None})
-        plt.close(fig)
+        ax.tick_params(labelsize=7)
+        ax.set_title(TITLES[prop], fontsize=8)
         for b in bounds:
             b.pop("_part", None)
-        out.append({"property": prop, "figure": f"figures/{path.name}", "x": x, "y": y,
-                    "note": note if not partitions else "" if symbolic else
-                    "no symbolic parameter is plotted, so no boundary is drawn", "boundaries": bounds,
-                    "curves": [d["label"] for d in drawn]})
+        out.append({"property": prop, "figure": "figures/maps.png", "x": x, "y": y, "note": note,
+                    "boundaries": bounds, "curves": [d["label"] for d in drawn]})
+    key = panels[len(PROPERTIES)]
+    key.axis("off")
+    key.legend(handles=[Patch(facecolor=c, edgecolor="#555555", label=s) for s, c in COLOURS.items()],
+               loc="center", fontsize=8, title="property on the set (every reading)", title_fontsize=8)
+    fig.suptitle(f"{plan.protocol.id}, grid {plan.name}: lines = exact boundaries of prove --symbolic", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(folder / "maps.png", dpi=80, metadata={"Software": None})
+    plt.close(fig)
     return out
+
+
+def _curves(ax: Any, plan: GridPlan, bounds: list[dict[str, Any]], xv: list[float], yv: list[float], x: str,
+            y: str | None) -> list[dict[str, str]]:
+    """Draw the distinct boundaries of *bounds* (at most ``MAX_CURVES``); mark each entry drawn or not."""
+    import numpy as np
+
+    if not bounds:
+        return []
+    xs, ys = _mesh(xv, yv, x, y)
+    seen: dict[bytes, int] = {}
+    drawn: list[dict[str, str]] = []
+    for b in bounds:
+        field = status_field(b["_part"], plan.sets[0], xs, ys, AXIS_SYMBOL[x], AXIS_SYMBOL.get(y) if y else None)
+        if field is None or not np.isfinite(field).any() or np.nanmin(field) == np.nanmax(field):
+            continue  # a symbol not bound, or no boundary inside the plotted range
+        sig = np.nan_to_num(field, nan=9.0).tobytes()
+        if sig in seen:
+            b["drawn"], b["same_curve_as"] = True, drawn[seen[sig]]["label"]
+            continue
+        if len(drawn) >= MAX_CURVES:
+            continue
+        style = LINES[len(drawn)]
+        ax.contour(xs, ys, np.nan_to_num(field, nan=0.0), levels=[-0.5, 0.5], colors=style[0],
+                   linestyles=_ls(style), linewidths=1.2)
+        n = len(b["readings"])
+        label = f"{b['id']} [{_reading(b['readings'][0])}]" if n == 1 else f"{b['id']} ({n} readings)"
+        seen[sig] = len(drawn)
+        drawn.append({"label": label, "style": style})
+        b["drawn"] = True
+    return drawn
 
 
 def _axis(plan: GridPlan, key: str | None) -> tuple[str, ...]:
@@ -202,7 +216,7 @@ def _squares(ax: Any, xv: list[float], yv: list[float], statuses: list[str]) -> 
 
     def step(v: list[float]) -> float:
         u = sorted(set(v))
-        gaps = [b - a for a, b in zip(u, u[1:], strict=False)]
+        gaps = [b - a for a, b in itertools.pairwise(u)]
         return 0.8 * min(gaps) if gaps else 0.8
 
     sx, sy = step(xv), step(yv)

@@ -126,11 +126,12 @@ def check_grid_out(out: Path, *, force: bool) -> None:
 
 
 def make_plan(protocol: Protocol, sets: list[Params], *, out: Path | None, interpretation: Interpretation | None,
-              settings: Settings, force: bool, grid: str | None, max_sets: int = MAX_SETS) -> GridPlan:
+              settings: Settings, force: bool, grid: str | None, max_sets: int | None = None) -> GridPlan:
     """Check the grid (size, names, output folders) and build the plan; nothing is written."""
     from ...safeio import require_component
     from ..build import REPORT_KIND, check_out_dir
 
+    max_sets = MAX_SETS if max_sets is None else max_sets
     if len(sets) > max_sets:
         axes = varied_axes(sets)
         sizes = " x ".join(f"{a.key} ({len(set(a.values))} values)" for a in axes)
