@@ -127,7 +127,7 @@ def reading_key(interp: dict[str, str]) -> str:
                       sort_keys=True)
 
 
-def fixed_values(params: Params, plotted: set[str]) -> dict[str, Fraction] | None:
+def fixed_values(params: Params, plotted: set[str]) -> dict[str, Fraction]:
     """The symbolic run's parameter values at *params*, the plotted symbols left out; ``a_max`` / ``v_max`` only
     when IVs and HVs agree (else left out: cells using them are not drawn)."""
     vals: dict[str, Fraction] = {"h": params.h, "d_min": params.d_min, "a_i": params.a_i, "a_h": params.a_h,

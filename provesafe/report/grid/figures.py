@@ -175,7 +175,7 @@ def _axis(plan: GridPlan, key: str | None) -> tuple[str, ...]:
     raise KeyError(key)
 
 
-def _ls(style: str) -> str:
+def _ls(style: str) -> Any:
     return {"-": "solid", "--": "dashed", "-.": "dashdot", ":": "dotted"}[style[1:]]
 
 

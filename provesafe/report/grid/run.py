@@ -103,7 +103,7 @@ def stored_outcome(plan: GridPlan, i: int) -> tuple[SetOutcome | None, str]:
         return None, "it was reported with other parameter values, protocol, readings, stages or budgets"
     if previous_kind(folder) != REPORT_KIND:
         return None, "its report folder is missing or not a report"
-    counts = rec.get("counts") if isinstance(rec.get("counts"), dict) else {}
+    counts: dict[str, int] = rec["counts"] if isinstance(rec.get("counts"), dict) else {}
     return SetOutcome(params.name, str(folder), dict(counts), float(rec.get("seconds") or 0.0),
                       bool(rec.get("refuted")), resumed=True), ""
 
