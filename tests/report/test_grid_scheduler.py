@@ -52,3 +52,4 @@ def test_an_unreachable_scheduler_is_a_usage_error(capsys, tmp_path):
     code = main([*ARGS, "--grid", grid_file(tmp_path), "--out", str(tmp_path / "o"), "--scheduler", "not-an-address"])
     err = capsys.readouterr().err
     assert code == 2 and "--scheduler" in err and "not-an-address" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()  # refused before anything is written

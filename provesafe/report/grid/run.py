@@ -10,6 +10,7 @@ output folder (one machine, or a shared file system) and the same working direct
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import shutil
 import sys
@@ -111,6 +112,15 @@ def stored_outcome(plan: GridPlan, i: int) -> tuple[SetOutcome | None, str]:
 def run_grid(plan: GridPlan, *, workers: int = 1, scheduler: Any = None, resume: bool = False,
              force: bool = False, progress: Any = None) -> GridResult:
     """Report every set of *plan* not already finished (``resume``), then write the index and figures."""
+    from ...parallel import executor
+
+    with contextlib.ExitStack() as stack:
+        if scheduler is not None:  # connect before anything is written: a wrong address leaves no trace
+            scheduler = stack.enter_context(executor(scheduler=scheduler)).client  # type: ignore[attr-defined]
+        return _run(plan, workers, scheduler, resume, force, progress)
+
+
+def _run(plan: GridPlan, workers: int, scheduler: Any, resume: bool, force: bool, progress: Any) -> GridResult:
     from ...parallel import as_completed
     from ..build import interruptible
     from .index import write_index
