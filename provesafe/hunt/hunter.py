@@ -252,9 +252,20 @@ def hunt_property(job: PropertyJob) -> PropertyHunt:
     return ph
 
 
-def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int) -> None:
+def _confirm(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation, seed: int,
+             out_dir: str | Path | None = None, plot: bool = False, phases_run: list[str] | None = None) -> None:
     """Exact re-check of the failing cases, most shrunk first; the first confirmed one becomes the property's
-    counterexample (status ``new`` until ``_store`` finds it stored already)."""
+    counterexample (status ``new`` until ``_store`` finds it stored already). With *out_dir*, it is stored at
+    once (``_store``) and the phases are added to *phases_run*."""
+    _check_exact(ph, failures, protocol, interp, seed)
+    if out_dir is not None:
+        _store(ph, protocol, out_dir, plot)
+    if phases_run is not None:
+        phases_run += [p for p in dict.fromkeys(ph.phases) if p not in phases_run]
+
+
+def _check_exact(ph: PropertyHunt, failures: list[Case], protocol: Protocol, interp: Interpretation,
+                 seed: int) -> None:
     ph.phases.append("exact-check")
     for case in reversed(failures):
         rr = check_exact(protocol, case.params, interp, case.scenario, ph.property)
