@@ -1,7 +1,9 @@
 """Where batches of work run: in this process, on local processes, or on a Dask cluster.
 
 ``executor(workers=, scheduler=)`` is a context manager yielding a ``map(fn, items) -> list`` that
-keeps the order of *items*. Tasks should be batches (a parameter set, a problem over its cells):
+keeps the order of *items*. Users: ``certify`` (a parameter set or a problem per task), ``report --grid`` (a
+parameter set's report per task) and ``hunt`` (a property's search per task, Dask only). Tasks should be batches
+(a parameter set, a problem over its cells):
 per-cell tasks are far too small to pay for the transport. ``scheduler`` is the address of a
 ``dask.distributed`` scheduler (``tcp://host:8786``) or an existing ``Client``/``LocalCluster``.
 """
