@@ -147,3 +147,49 @@ def test_resume_and_scheduler_need_a_grid(capsys):
     for flag in (["--resume"], ["--scheduler", "tcp://127.0.0.1:1"]):
         code, _, err = run(capsys, *flag)
         assert code == 2 and flag[0] in err and "--grid" in err
+
+
+class _Proto:
+    id = "lmk"
+
+    def __init__(self, digest: str) -> None:
+        self.digest = digest
+
+    def hash(self) -> str:
+        return self.digest
+
+
+def _symbolic_file(root: Path, digest: str, expr: str) -> None:
+    path = root / "proofs" / "lmk" / "symbolic" / "results.json"
+    path.parent.mkdir(parents=True)
+    cells = [{"status": "proved", "exprs": [[expr, False]], "conditions": [expr], "horizon": "N >= 1",
+              "d_min_zero": False}]
+    path.write_text(json.dumps({"protocol_hash": digest, "obligations": [
+        {"id": "thm3.ds-min-gap", "interpretation": {}, "outcome": "condition", "statement": "s", "cells": cells}]}))
+
+
+def test_symbolic_cells_are_read_as_data_never_run(tmp_path, monkeypatch):
+    """A cell condition that is code is rejected by the whitelist parser (no boundary), a sane one is exact."""
+    from provesafe.params import load_params
+    from provesafe.report.grid.boundary import exact_status, load_partitions
+
+    monkeypatch.chdir(tmp_path)
+    _symbolic_file(tmp_path, "abc", "__import__('os').system('touch pwned')")
+    parts, note = load_partitions(_Proto("abc"))
+    assert note == "" and parts.get(("thm3.ds-min-gap", "{}")) is None and not (tmp_path / "pwned").exists()
+    (tmp_path / "proofs").rename(tmp_path / "old")
+    _symbolic_file(tmp_path, "abc", "-a_h*h**2 - 2*d_min")  # holds exactly when a_h h^2 + 2 d_min <= 0
+    part = load_partitions(_Proto("abc"))[0].get(("thm3.ds-min-gap", "{}"))
+    paper = load_params("paper")
+    assert exact_status(part, paper.with_(d_min=0)) == "proved"
+    assert exact_status(part, paper.with_(d_min=1)) is None  # outside every cell: no prediction
+
+
+def test_symbolic_verdicts_of_another_protocol_definition_draw_no_boundary(tmp_path, monkeypatch):
+    from provesafe.report.grid.boundary import load_partitions
+
+    monkeypatch.chdir(tmp_path)
+    _symbolic_file(tmp_path, "abc", "d_min")
+    parts, note = load_partitions(_Proto("other"))
+    assert not parts and "another definition" in note
+    assert "does not exist" in load_partitions(type("P", (), {"id": "nope", "hash": lambda self: "x"})())[1]
