@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import multiprocessing
+import os
 import shutil
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -75,8 +78,15 @@ def run_set(job: SetJob) -> SetOutcome:
     from ..build import build_report
 
     t0 = time.perf_counter()
-    res = build_report(job.protocol, job.params, out_dir=job.out, interpretation=job.interpretation,
-                       settings=job.settings, force=job.force)
+    try:
+        res = build_report(job.protocol, job.params, out_dir=job.out, interpretation=job.interpretation,
+                           settings=job.settings, force=job.force)
+    except KeyboardInterrupt:
+        # a local pool worker being stopped (the grid's main process terminates the pool on an interrupt):
+        # build_report has removed its temporary folder; leave without a traceback on the terminal
+        if multiprocessing.parent_process() is not None and threading.current_thread() is threading.main_thread():
+            os._exit(1)
+        raise
     return SetOutcome(job.params.name, job.out, res.counts, time.perf_counter() - t0, res.refuted,
                       dict(res.seconds))
 
