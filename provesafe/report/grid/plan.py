@@ -80,7 +80,7 @@ def resume_key(protocol: Protocol, params: Params, interp: Interpretation | None
     """A hash of everything that determines a set's report: params values, protocol definition, readings, stages,
     budgets, seed, obligations, stored counterexamples folder and the provesafe version. ``--resume`` keeps a
     finished set only when its stored key is this one."""
-    from ... import __version__
+    from ..._version import __version__
 
     doc = {"params": params.to_dict(), "protocol": protocol.hash(),
            "interpretation": None if interp is None else interp.to_dict(), "settings": settings.to_dict(),
