@@ -85,6 +85,17 @@ class Protocol:
     prediction: Prediction
     conditions: Mapping[str, Condition]
     extends: str | None = None
+    light_gate: tuple[str, ...] = ()
+    """Conditions (ids of ``conditions`` with ``who == "hv"``) an HV must meet before its turn light may go on
+    (Fig. 3, free -> wait). The paper gates free -> wait by nothing (``()``); a variant may require, e.g., the HV
+    rule's (ii) so that the IV behind in the target lane, which reads an on light as processing and yields
+    (following protocol (ii)), is never put into C^Yield with an unsatisfiable yield row."""
+    yield_to: str = "all"
+    """When C^Yield(t) is non-empty, which leader the yield row (``multi.iv.yield``) applies to (following protocol
+    (ii)). ``all`` (the paper): the IV keeps the yield row to the nearest of its leaders in its lane and C^Yield,
+    whichever that is, so a vehicle of C^Yield beyond its own leader switches its row to that leader to d_s.
+    ``nearest``: only when the nearest is itself in C^Yield; otherwise the IV keeps its ordinary row to its own
+    leader, which stands between it and every vehicle of C^Yield."""
     origin: str | None = field(default=None, compare=False)
 
     # -- distances -----------------------------------------------------------------------------
@@ -241,6 +252,9 @@ class Protocol:
                            self.prediction.clip, self.prediction.accel],
             "conditions": {k: [c.who, c.gap, c.distance, {s: sp.srepr(e) for s, e in sorted(c.args.items())},
                                sp.srepr(c.extra), c.strict] for k, c in sorted(self.conditions.items())},
+            # only when set, so the protocols without a gate (the paper's, earlier variants) keep their hashes
+            **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
+            **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
         }
 
     def hash(self) -> str:
@@ -269,6 +283,8 @@ class Protocol:
                            "by interpretation lead.clip"},
             "conditions": {k: {"who": c.who, "gap": c.gap, "rhs": str(self.condition_rhs(k)),
                                "strict": c.strict, "source": c.source} for k, c in self.conditions.items()},
+            **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
+            **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
         }
 
 

@@ -22,9 +22,11 @@ from .protocol import Condition, K, Prediction, Protocol, Rule
 from .protocols import BUILTIN, shipped_variants
 from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
-TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions")
+TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions", "gates")
 HINT = "See docs/formats.md#variant."
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$")
+YIELD_TO = ("all", "nearest")
+"""``[gates] iv_yield``: the values of ``Protocol.yield_to``."""
 _PRED_SYMBOLS = {"vL": SYM["vL"], "a": SYM["a"], "h": SYM["h"], "k": K, "a_i": SYM["a_i"], "a_h": SYM["a_h"]}
 
 
@@ -178,14 +180,39 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
             raise _fail("must be true or false", src, f"{field}.strict", strict)
         cond = Condition(cid, old.who, old.gap, dist, cargs, extra, strict, f"variant {name}")
         conditions[cid] = cond
+    gates = _table(data.get("gates", {}), field="gates", src=src)
+    _keys(gates, ("hv_light", "iv_yield"), prefix="gates.", src=src)
+    light_gate = _light_gate(gates, base.light_gate, conditions, src=src)
+    yield_to = gates.get("iv_yield", base.yield_to)
+    if not isinstance(yield_to, str) or yield_to not in YIELD_TO:
+        raise _fail(f"must be one of {', '.join(repr(x) for x in YIELD_TO)}", src, "gates.iv_yield", yield_to)
     proto = Protocol(id=name, title=f"variant {name} of {base_name}", description=desc, distances=distances,
-                     rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src)
+                     rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src,
+                     light_gate=light_gate, yield_to=yield_to)
     for cid in conditions:  # every condition's right-hand side must be a length
         try:
             require_dimension(proto.condition_rhs(cid), LENGTH, field=f"conditions.{cid}", source=src)
         except ProvesafeError as exc:
             raise InvalidVariant(exc.message, source=src, field=f"conditions.{cid}") from None
     return proto
+
+
+def _light_gate(data: Any, base: tuple[str, ...], conditions: Mapping[str, Condition], *,
+                src: str) -> tuple[str, ...]:
+    """``[gates] hv_light = ["hv.ii", ...]``: the HV conditions that must hold before an HV's light may go on
+    (``Protocol.light_gate``); inherited from the base when not given, ``[]`` removes the gate."""
+    t = data
+    if "hv_light" not in t:
+        return base
+    ids = t["hv_light"]
+    if not isinstance(ids, list) or any(not isinstance(c, str) for c in ids) or len(set(ids)) != len(ids):
+        raise _fail("must be a list of distinct condition ids, e.g. [\"hv.ii\"]", src, "gates.hv_light", ids)
+    hv_ids = sorted(c for c, cond in conditions.items() if cond.who == "hv")
+    for cid in ids:
+        if cid not in hv_ids:
+            raise _fail("is not a condition of the HV rule (an HV's light is gated by HV conditions only)", src,
+                        "gates.hv_light", cid, hint=did_you_mean(cid, hv_ids))
+    return tuple(sorted(ids))
 
 
 def _same_file(a: str | Path, b: str | Path) -> bool:

@@ -87,6 +87,20 @@ def gating_conditions(protocol: Protocol, cls: str) -> tuple[str, ...]:
     return tuple(sorted(cid for cid, c in protocol.conditions.items() if c.who == cls))
 
 
+def light_gate(protocol: Protocol) -> tuple[str, ...]:
+    """The conditions an HV must meet before its turn light may go on (Fig. 3 free -> wait; ``Protocol.light_gate``):
+    none in the paper. An HV whose request is pending stays free (light off) until all of them hold; the simulator
+    and the claim ``lane_pairs.yield_entry_light`` read this one list."""
+    return tuple(protocol.light_gate)
+
+
+def yielding(protocol: Protocol, *, any_yield: bool, nearest_in_yield: bool) -> bool:
+    """Whether an IV keeps the yield row ``multi.iv.yield`` to the leader it follows (following protocol (ii);
+    ``Protocol.yield_to``): the paper (``all``) whenever C^Yield(t) is non-empty (*any_yield*); ``nearest`` only when
+    the leader it follows, the nearest of its lane's leaders and C^Yield, is itself in C^Yield (*nearest_in_yield*)."""
+    return any_yield if protocol.yield_to == "all" else nearest_in_yield
+
+
 @dataclass(frozen=True)
 class ConditionCheck:
     """One condition as the engines evaluate it: margin = gap - rhs [m] in ``gap``, ``v`` (own speed), the other

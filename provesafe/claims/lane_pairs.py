@@ -162,8 +162,11 @@ def yield_entry_light(protocol: Protocol, interp: Interpretation, horizon: int,
     """An HV that switches its light on (free -> wait) beside or ahead of an IV in the lane it wants (x_h >= x_i)
     enters that IV's C^Yield (IVs read an on light as processing): the IV's yield row must then be satisfiable --
     maximal braking meets its N constraints of MPC (5). The paper gates free -> wait by nothing; *gate* are the
-    constraints a protocol puts on it (none for the paper). v: the IV's speed, vL: the HV's, gap = x_h - x_i."""
-    cons = (*speed_box(), Bound(gap, "gap >= 0 (the HV beside or ahead of the IV)"), *gate)
+    constraints a caller adds; the protocol's own gate (``Protocol.light_gate``: HV conditions that must hold before
+    the light may go on, read with the IV as the vehicle behind in the target lane) is always added. v: the IV's
+    speed, vL: the HV's, gap = x_h - x_i."""
+    own_gate = tuple(_condition(protocol, cid, interp, planner_behind=True) for cid in LC.light_gate(protocol))
+    cons = (*speed_box(), Bound(gap, "gap >= 0 (the HV beside or ahead of the IV)"), *own_gate, *gate)
     return Claim("yield-entry-light", f"an HV's light going on leaves the IV's yield row satisfiable ({horizon} rows)",
                  (v, vL, gap), cons, horizon_margins(protocol, YIELD_ROW, interp, horizon),
                  source="Section III (C^Yield, turn lights); following protocol (ii); Fig. 3 free -> wait")
@@ -191,6 +194,18 @@ def yield_entry_hv_start(protocol: Protocol, interp: Interpretation, horizon: in
                  (v, vL, gap), (*speed_box(), cond), horizon_margins(protocol, YIELD_ROW, interp, horizon),
                  gap_hypothesis=gap - cond.expr, source="Rule for HVs in multi-lane traffic (ii); following "
                  "protocol (ii)")
+
+
+def yield_beyond_leader(protocol: Protocol, interp: Interpretation, leader: str) -> Claim:
+    """A vehicle enters an IV's C^Yield beyond the IV's own leader (of class *leader*) in its lane (an HV switching
+    its light on, an IV starting its lane change, ahead of that leader): the row the IV keeps to its leader becomes
+    the one ``lane_change.yielding`` then gives (the paper: the yield row d_s, whichever vehicle is nearest), and the
+    distance it kept must be at least that row (``row_switch``; v: the IV's speed, vL: its leader's)."""
+    kept = protocol.rule_distance(protocol.rule_key("multi", "iv", leader, None, interp), interp)
+    key = protocol.rule_key("multi", "iv", leader, None, interp,
+                            yielding=LC.yielding(protocol, any_yield=True, nearest_in_yield=False))
+    return row_switch(kept, protocol.rule_distance(key, interp),
+                      f"C^Yield non-empty beyond the IV's {leader} leader -> {key}")
 
 
 # -- an HV behind the lane-changing IV: condition (iv) -----------------------------------------------------------

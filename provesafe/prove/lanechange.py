@@ -291,8 +291,14 @@ def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Para
 def yield_entry_parts(protocol: Protocol, params: Params, interp: Interpretation) -> list[Any]:
     N = params.horizon
 
+    gates = [_cond_hyp(protocol, interp, params, cid, planner_behind=True) for cid in LC.light_gate(protocol)]
+
     def beside(pt: dict[str, Fraction]) -> tuple[bool, Fraction]:
-        return pt["gap"] >= 0, pt["gap"]
+        ok, m = pt["gap"] >= 0, pt["gap"]
+        for gate in gates:  # the protocol's gate on the light (none in the paper)
+            g_ok, g_m = gate(pt)
+            ok, m = ok and g_ok, min(m, g_m)
+        return ok, m
     return [
         _part("entry: an HV switches its light on beside or ahead of the IV (free -> wait)",
               LP.yield_entry_light(protocol, interp, N), "all",
@@ -300,7 +306,23 @@ def yield_entry_parts(protocol: Protocol, params: Params, interp: Interpretation
         _part("entry: an IV starts its lane change ahead of the IV (condition (iii)); in C^Yield one slot later",
               LP.yield_entry_start(protocol, interp, N), "all", _entry_start_replay(protocol, interp, params),
               params),
+        *(_yield_beyond_part(protocol, params, interp, leader) for leader in ("iv", "hv")),
     ]
+
+
+def _yield_beyond_part(protocol: Protocol, params: Params, interp: Interpretation, leader: str) -> Any:
+    """A vehicle enters C^Yield beyond the IV's own leader: the IV's row to that leader switches
+    (``LP.yield_beyond_leader``); the replay compares the two rows' distances exactly."""
+    kept = protocol.rule_key("multi", "iv", leader, None, interp)
+    key = protocol.rule_key("multi", "iv", leader, None, interp,
+                            yielding=LC.yielding(protocol, any_yield=True, nearest_in_yield=False))
+
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        m = (R.rule_distance(protocol, interp, params, kept, pt["v"], pt["vL"])
+             - R.rule_distance(protocol, interp, params, key, pt["v"], pt["vL"]))
+        return R.ReplayResult(m < 0, m, f"{kept} - {key} at v={fstr(pt['v'])}, vL={fstr(pt['vL'])}")
+    return _part(f"entry: a vehicle enters C^Yield beyond the IV's {leader} leader in its lane: {kept} -> {key}",
+                 LP.yield_beyond_leader(protocol, interp, leader), "all", run, params)
 
 
 # -- lanechange.hv-change --------------------------------------------------------------------------------------

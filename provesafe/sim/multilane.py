@@ -20,7 +20,8 @@ vehicle as rigorous ball enclosures, see ``run_multilane``):
    picks the acceleration: ``hv_policy`` (adversary), ``Scenario.hv_actions``, or the nominal driver.
 3. **IVs in free/wait** follow per the multi-lane following protocol: c^j2 is the nearest leader in the
    current lane, or (C^Yield non-empty) the nearest of those and C^Yield, with the row chosen by
-   ``Protocol.rule_key('multi', ...)`` (multi.iv.leader-iv / leader-hv / yield), under MPC (5) (the single
+   ``Protocol.rule_key('multi', ...)`` (multi.iv.leader-iv / leader-hv / yield; yielding per
+   ``claims.lane_change.yielding``: ``Protocol.yield_to``), under MPC (5) (the single
    lane machinery: ``engine._decide_ivs`` with the fast batched solver or the cvxpy reference). Another
    lane's vehicle is an "imaginary vehicle": its x and its speed along x.
 4. **IVs in processing** move under the convex part of MPC (15): the speed lies in the intersection of
@@ -45,7 +46,8 @@ vehicle as rigorous ball enclosures, see ``run_multilane``):
 
 Trace: ``v`` is the speed along x over the slot ending at that step (what other vehicles see: the
 imaginary vehicle's speed); a vehicle's own MPC uses its unicycle speed input. ``meta['lane_changes']``
-records every start with the condition margins, T and Lemma 2's hypotheses; ``meta['blocked']`` counts,
+records every start with the condition margins, T and Lemma 2's hypotheses; ``meta['light_gated']`` counts, per
+HV, the slots ``Protocol.light_gate`` kept its light off (free -> wait waits for the gate); ``meta['blocked']`` counts,
 per waiting vehicle, the slots each condition failed.
 """
 
@@ -173,6 +175,7 @@ class _Run:
         self.changes: dict[int, _LaneChange] = {}
         self.records: list[dict[str, Any]] = []
         self.blocked: dict[int, dict[str, int]] = {}
+        self.gated: dict[int, int] = {}  # per HV, the slots its light was kept off by Protocol.light_gate
         self.tracker = Tracker()
         self.counts = {"solves": 0, "unknown": 0, "inexact": 0, "infeasible": 0, "callback_clamped": 0,
                        "solver-disagrees": 0}
@@ -257,12 +260,22 @@ class _Run:
                 for c in conds:
                     if not c.holds:
                         b[c.id] = b.get(c.id, 0) + 1
+        gate = lane_change.light_gate(self.protocol)
         for i, s in enumerate(specs):
             if (self.fsm_prev[i] == "free" and s.target_lane is not None and not self.done[i]
                     and step >= (s.request_at or 0)):
+                if self.cls[i] == "hv" and gate and not self.light_may_go_on(i, s.target_lane, gate):
+                    self.gated[i] = self.gated.get(i, 0) + 1
+                    continue  # the request stays pending: free, light off (Protocol.light_gate)
                 new[i] = "wait"
                 self.alpha[i] = s.target_lane
         self.fsm = new
+
+    def light_may_go_on(self, i: int, target: int, gate: tuple[str, ...]) -> bool:
+        """Whether HV *i* may switch its light on for lane *target* (Protocol.light_gate): every gating condition
+        of the HV rule holds, evaluated as for its wait -> processing (``hv_conditions``)."""
+        conds = hv_conditions(self.protocol, self.interp, self.params, self.x, self.vx, self.beta, target, i)
+        return all(c.holds for c in conds if c.id in gate)
 
     # -- 2./3./4. speeds -------------------------------------------------------------------------
     def decide(self, step: int, status: list[str], drow: list[float], mrow: list[float]) -> list[Any]:
@@ -298,8 +311,9 @@ class _Run:
             j = min(cand, key=lambda c: (self.x[c], c))
             behind = [c for c in range(n) if c != i and self.beta[c] == self.beta[i] and self.x[c] < self.x[i]]
             k = max(behind, key=lambda c: (self.x[c], -c)) if behind else None
+            yielding = lane_change.yielding(self.protocol, any_yield=bool(yld), nearest_in_yield=j in yld)
             key = self.protocol.rule_key("multi", "iv", self.cls[j], None if k is None else self.cls[k], self.interp,
-                                         yielding=bool(yld))
+                                         yielding=yielding)
             self.keys_used[i].add(key)
             leader[i], models[i], keys[i] = j, self.model(key), key
             desired = self.sc.desired_speed if self.sc.desired_speed is not None else spec.v
@@ -640,6 +654,7 @@ class _Run:
             "float_tolerance": FLOAT_TOL, "solver": "cvxpy" if self.reference else "fast", "steering": STEERING,
             "lane_changes": self.records,
             "blocked": {str(k): v for k, v in self.blocked.items()},
+            "light_gated": {str(k): v for k, v in self.gated.items()},
             "still_waiting": [i for i in range(n) if self.fsm[i] == "wait"],
             "audit": [{"step": c.step, "vehicle": c.vehicle, "cls": c.cls, "holds": c.holds,
                        "margins": {k: None if m is None else float(m) for k, m in c.margins.items()}} for c in audit],
