@@ -6,7 +6,9 @@ of splits) lets a checker rebuild its bounds and confirm that the cells tile the
 Deciding a cell (``decide``):
 0. on the root grid (a product grid), ``grid``: the margins' monotonicity is proved per region between the
    clip thresholds (exact rational arithmetic), so a cell's minimum is one corner value, bounded with outward
-   rounding; a cell whose corner bound is >= 0 for every margin is ``certified`` (see ``grid`` for why);
+   rounding; a cell whose corner bound is >= 0 for every margin is ``certified`` (see ``grid`` for why); a root
+   cell left open whose whole region (between the one-variable clip thresholds) has an exact lower bound >= 0
+   for every margin is ``certified`` too (``regions``, method ``exact-region``);
 1. vectorised float interval bounds of every margin, case-split per cell (``bounds``): a cell whose
    lower bound is >= 0 for every margin is ``certified``; a cell on which some constraint fails
    everywhere is ``vacuous`` (no admissible state);
@@ -44,6 +46,7 @@ from . import exact, grid
 from .bounds import UNDECIDED, case_nodes, clip_thresholds, decision_expr, linear_threshold, margin_bounds
 from .interval import Interval, fraction_enclosure
 from .margins import Problem
+from .regions import RegionProver
 
 ExactCell = tuple[tuple[Fraction, Fraction], ...]
 CERTIFIED, REFUTED, UNKNOWN, VACUOUS = "certified", "refuted", "unknown", "vacuous"
@@ -221,14 +224,15 @@ def _rational(x: Any) -> Fraction:
 def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int | None = None,
            max_cells: int = 50_000, edges: Sequence[Sequence[Fraction]] | None = None,
            deadline: float | None = None, max_exact: int = MAX_EXACT_CELLS,
-           progress: Callable[[int, int], None] | None = None) -> Decision:
+           progress: Callable[[int, int], None] | None = None, use_regions: bool = True) -> Decision:
     """Decide *problem* over its box (see the module docstring).
 
     deadline: a ``time.monotonic()`` instant after which every cell not yet decided is ``unknown``
     ("time budget exhausted"); None (the default) keeps the run deterministic. max_exact: how many cells may
     enter the exact rational stage (the costly per-cell Python path); later ones are ``unknown`` with that
     reason -- deterministic, since the cells are processed in a fixed order. progress: called now and then with
-    (cells decided, cells still to go) for a progress display (it does not change the result).
+    (cells decided, cells still to go) for a progress display (it does not change the result). use_regions: the
+    root cells the grid stage leaves open are certified when their whole region is proved (``regions``).
     """
     refine = depth if refine is None else refine
     ex = _Exact(problem)
@@ -239,6 +243,9 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
     out = Decision(cells=[], edges=edges)
     total = len(work)
     fast = _fast_stage(problem, edges)
+    if fast is None and use_regions:
+        fast = {k: np.full(len(work), -np.inf) for k in labels}
+    prover = RegionProver(problem) if use_regions else None
     while work:
         env = enclosure(work, names)
         from .bounds import constraint_upper
@@ -251,8 +258,16 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                 if not vacuous[i] and flo[i] >= 0:
                     cell.status, cell.method, cell.lower = CERTIFIED, "monotone-corner", float(flo[i])
                     out.cells.append(cell)
-                else:
-                    keep.append(i)
+                    continue
+                region = None if vacuous[i] or prover is None else prover.proves(cell.bounds)
+                if region is not None:  # the margins' exact bound over the cell's whole region is >= 0
+                    cell.status, cell.method, cell.lower = CERTIFIED, "exact-region", _down_float(region.lower)
+                    out.cells.append(cell)
+                    if (region.point is not None and (out.worst is None or region.lower < out.worst[0])
+                            and ex.admissible(region.point)):
+                        out.worst = (region.lower, region.point, region.label)
+                    continue
+                keep.append(i)
             certified_idx = [i for i in range(len(work)) if not vacuous[i] and flo[i] >= 0]
             if certified_idx:  # the least corner bound: its exact corner values are the worst margin found
                 low = min(certified_idx, key=lambda i: flo[i])

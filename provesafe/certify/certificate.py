@@ -17,8 +17,10 @@ then per distinct problem the root-grid edges, every leaf cell (root index, the 
    ``box`` the caller passes): the file's box must be that box, the root grid must span it and the cells must
    tile it (a complete split tree over the root grid);
 4. every cell is re-checked by its status: ``certified`` cells are re-bounded in exact rational interval
-   arithmetic (``exact``: monotone corners, exact intervals, the case-split sign argument; bisected up to
-   ``EXACT_SPLITS`` levels) -- never the float code nor the engine's ``grid`` stage; ``vacuous`` cells must have
+   arithmetic (``exact``: monotone corners, exact intervals, the exact pairing of clips, the case-split sign
+   argument; bisected up to ``EXACT_SPLITS`` levels), or by the checker's own exact bound of the whole region
+   the cell lies in (``regions``: the region is rebuilt from the problem, not read from the file) -- never the
+   float code nor the engine's ``grid`` stage; ``vacuous`` cells must have
    a constraint that fails on the whole cell, proved the same way; ``refuted`` cells must carry a point inside
    the cell that replays exactly as a counterexample on the claim; ``unknown`` cells must not hide a
    counterexample at their recorded point, their corners or their centre (``screen``);
@@ -45,6 +47,7 @@ from ..verdict import EngineResult
 from . import exact
 from .cells import CERTIFIED, REFUTED, UNKNOWN, VACUOUS, Cell
 from .margins import CLAIMS, RULE_KEYS, Problem, enumerate_problems
+from .regions import RegionProver
 
 FORMAT = "provesafe-certificate"
 VERSION = 2
@@ -270,7 +273,12 @@ def _halves(cell: Box) -> tuple[Box, Box]:
             tuple((mid, hi) if i == d else b for i, b in enumerate(cell)))
 
 
-def _certified_ok(problem: Problem, cell: Box, splits: int = EXACT_SPLITS) -> bool:
+def _certified_ok(problem: Problem, cell: Box, splits: int = EXACT_SPLITS,
+                  regions: RegionProver | None = None) -> bool:
+    """Every margin >= 0 on *cell*: by the checker's own exact bound of the whole region containing the cell
+    (``regions``, rebuilt from the problem, never read from the file), else re-bounded cell by cell."""
+    if regions is not None and regions.proves(cell) is not None:
+        return True
     return all(_margin_ok(m, problem.names, cell, splits) for m in problem.margins.values())
 
 
@@ -550,6 +558,7 @@ def _check_problem(entry: Mapping[str, Any], where: str, problem: Problem, ids: 
     by_root: dict[tuple[int, ...], list[list[tuple[int, str, int]]]] = {}
     failed_before = len(out.failures)
     unknown: list[tuple[str, Box]] = []
+    prover = RegionProver(problem)
     for j, c in enumerate(cells):
         cw = f"{where}.cells[{j}]"
         try:
@@ -569,7 +578,7 @@ def _check_problem(entry: Mapping[str, Any], where: str, problem: Problem, ids: 
         recorded = _recorded_counterexample(problem, c, bounds, cw)
         if status == CERTIFIED:
             out.certified_checked += 1
-            if not _certified_ok(problem, bounds):
+            if not _certified_ok(problem, bounds, regions=prover):
                 out.failures.append(f"{cw}: certified, but the exact bound of some margin is not >= 0 on "
                                     f"{[[fstr(a), fstr(b)] for a, b in bounds]}")
         elif status == VACUOUS:

@@ -8,7 +8,10 @@ rational bounds; ``lower_bound(expr, names, cell)`` sharpens it for polynomial p
 whose partial derivative has a fixed sign on the cell is moved to the end where the polynomial is
 smallest, one variable after the other (the minimum of a polynomial monotone in every variable is
 a corner, which is then evaluated exactly); a variable in which the piece is concave takes its
-minimum at one of its ends (both are bounded).
+minimum at one of its ends (both are bounded). A sum with Max/Min terms left on the cell (clips whose decision
+is a curve through it, e.g. the floor max(d_min', f) of a repaired distance) is bounded through its clips
+(``paired_pieces``): a +Max and a -Max of equal arity are paired argument by argument, so what the two clips
+share cancels exactly, and a lone clip is distributed over its arguments; every piece is bounded the same way.
 """
 
 from __future__ import annotations
@@ -192,7 +195,11 @@ def lower_bound(expr: sp.Expr, names: Sequence[str], cell: ExactBox) -> ExactBou
         return ExactBound(best.lo, None, "max-of-pieces")
     env = env_of(names, cell)
     if _gradient(expr, names) is None:
-        return ExactBound(_f(bound(expr, env).lo), None, "interval")
+        natural = _f(bound(expr, env).lo)
+        paired = _paired_lower(expr, names, cell)
+        if paired is not None and paired > natural:
+            return ExactBound(paired, None, "paired-clips")
+        return ExactBound(natural, None, "interval")
     lo, fixed = _lower(expr, names, env, 2)
     if all(fixed[n].lo == fixed[n].hi for n in names):
         return ExactBound(_f(lo), tuple(_f(fixed[n].lo) for n in names), "monotone-corner")
@@ -340,3 +347,92 @@ def _signs_certify(piece: sp.Expr, conditions: Sequence[tuple[sp.Expr, int]], en
             return True  # the factor vanishes on the region, so does the piece
         total *= next(iter(allowed - {0}))
     return total > 0
+
+
+MAX_PAIRINGS = 6
+"""At most this many argument pairings are tried per pair of clips (``paired_pieces``)."""
+MAX_CLIP_TERMS = 6
+"""Sums with more Max/Min terms than this are not paired (the pieces multiply with every clip taken apart)."""
+
+
+def _clip_terms(expr: sp.Expr) -> tuple[list[sp.Expr], list[sp.Expr], list[sp.Expr]]:
+    """The terms of the sum *expr*: (Max/Min nodes with coefficient +1, those with coefficient -1, the rest)."""
+    plus: list[sp.Expr] = []
+    minus: list[sp.Expr] = []
+    rest: list[sp.Expr] = []
+    for t in sp.Add.make_args(expr):
+        if isinstance(t, (sp.Max, sp.Min)):
+            plus.append(t)
+            continue
+        if isinstance(t, sp.Mul) and len(t.args) == 2 and t.args[0] == -1 and isinstance(t.args[1], (sp.Max, sp.Min)):
+            minus.append(t.args[1])
+            continue
+        rest.append(t)
+    return plus, minus, rest
+
+
+def _pairings(a: tuple[sp.Expr, ...], b: tuple[sp.Expr, ...]) -> list[list[tuple[sp.Expr, sp.Expr]]]:
+    """Bijections between the arguments of two clips, identical arguments paired first."""
+    a_left, b_left = list(a), list(b)
+    fixed = []
+    for x in list(a_left):
+        if x in b_left:
+            fixed.append((x, x))
+            a_left.remove(x)
+            b_left.remove(x)
+    out = []
+    for perm in itertools.permutations(b_left):
+        out.append(fixed + list(zip(a_left, perm, strict=True)))
+        if len(out) >= MAX_PAIRINGS:
+            break
+    return out
+
+
+@functools.lru_cache(maxsize=16384)
+def paired_pieces(expr: sp.Expr) -> tuple[tuple[str, tuple[sp.Expr, ...]], ...]:
+    """Exact lower-bound forms of the sum *expr* through its Max/Min terms: each entry is (kind, pieces) with
+    kind ``min`` (*expr* >= the minimum of the pieces everywhere) or ``max`` (*expr* = the maximum of the pieces).
+
+    * A pair of clips of equal arity n, one with coefficient +1, one with -1 (``min``):
+      Max(a_1..a_n) - Max(b_1..b_n) >= min_i (a_i - b_s(i)) and Min(a_1..a_n) - Min(b_1..b_n) >= min_i (a_i - b_s(i))
+      for every bijection s (for Max: with k the argument where the Max of b is attained and j = s^-1(k),
+      Max(a) >= a_j and Max(b) = b_k; for Min: with j the argument where the Min of a is attained, Min(a) = a_j and
+      Min(b) <= b_s(j)). So R + Max(a) - Max(b) >= min_i (R + a_i - b_s(i)), each piece expanded, so the terms
+      common to a_i and b_s(i) cancel exactly -- which natural interval arithmetic cannot do across two clips
+      (e.g. D(u, w_lo) - D(u, w) of a floored distance max(c, f), whose minimum over a cell is often exactly 0).
+    * With no such pair, one clip distributes exactly: R - Max(b) = min_i (R - b_i), R + Min(a) = min_i (R + a_i)
+      (``min``); R + Max(a) = max_i (R + a_i), R - Min(b) = max_i (R - b_i) (``max``).
+    """
+    plus, minus, rest = _clip_terms(expr)
+    out: list[tuple[str, tuple[sp.Expr, ...]]] = []
+    if len(plus) + len(minus) > MAX_CLIP_TERMS:
+        return ()
+    for P in plus:
+        for N in minus:
+            if type(P) is not type(N) or len(P.args) != len(N.args):
+                continue
+            others = [t for t in plus if t is not P] + [-t for t in minus if t is not N] + rest
+            base = sp.Add(*others)
+            for pairing in _pairings(P.args, N.args):
+                out.append(("min", tuple(sp.expand(base + x - y) for x, y in pairing)))
+    if out:
+        return tuple(out)
+    terms = [(t, 1) for t in plus] + [(t, -1) for t in minus]
+    if not terms:
+        return ()
+    t, s = terms[0]
+    base = sp.Add(*([x for x in plus if x is not t] + [-x for x in minus if x is not t] + rest))
+    kind = "max" if (isinstance(t, sp.Max)) == (s == 1) else "min"
+    return ((kind, tuple(sp.expand(base + s * a) for a in t.args)),)
+
+
+def _paired_lower(expr: sp.Expr, names: tuple[str, ...], cell: ExactBox) -> Fraction | None:
+    """The best lower bound of *expr* over *cell* by ``paired_pieces`` (each piece bounded by ``lower_bound``,
+    which takes the clips left in it in turn: every piece has fewer clip terms), or None when it has no clip."""
+    best: Fraction | None = None
+    for kind, pieces in paired_pieces(expr):
+        lows = [lower_bound(piece, names, cell).lo for piece in pieces]
+        cand = min(lows) if kind == "min" else max(lows)
+        if best is None or cand > best:
+            best = cand
+    return best

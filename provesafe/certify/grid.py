@@ -44,9 +44,10 @@ import numpy as np
 import sympy as sp
 
 from . import exact
-from .bounds import UNDECIDED, case_expr, case_nodes, clip_thresholds, decision_expr, linear_clip
+from .bounds import UNDECIDED, case_expr, case_nodes, decision_expr, linear_clip
 from .interval import Interval, fraction_enclosure
 from .margins import Problem
+from .regions import region_cuts
 
 INC, DEC = 1, 2
 """Direction bits per variable: 1 -- proved non-decreasing, 2 -- proved non-increasing (3: constant)."""
@@ -218,14 +219,6 @@ def _margin_plan(label: str, expr: sp.Expr, names: tuple[str, ...], cuts: list[l
         if poly is not None:
             masks[ridx] = _directions(poly, box)
     return MarginPlan(label, pieces, masks)
-
-
-def region_cuts(problem: Problem) -> list[list[Fraction]]:
-    """Per cell variable: the box ends and every one-variable clip threshold strictly inside."""
-    out = []
-    for (lo, hi), ts in zip(problem.box, clip_thresholds(problem), strict=True):
-        out.append(sorted({lo, hi} | {t for t in ts if lo < t < hi}))
-    return out
 
 
 _PLANS: dict[str, GridPlan] = {}
