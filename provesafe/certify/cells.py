@@ -246,6 +246,7 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
     if fast is None and use_regions:
         fast = {k: np.full(len(work), -np.inf) for k in labels}
     prover = RegionProver(problem) if use_regions else None
+    seen_regions: set[tuple[tuple[Fraction, Fraction], ...]] = set()
     while work:
         env = enclosure(work, names)
         from .bounds import constraint_upper
@@ -263,9 +264,9 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                 if region is not None:  # the margins' exact bound over the cell's whole region is >= 0
                     cell.status, cell.method, cell.lower = CERTIFIED, "exact-region", _down_float(region.lower)
                     out.cells.append(cell)
-                    if (region.point is not None and (out.worst is None or region.lower < out.worst[0])
-                            and ex.admissible(region.point)):
-                        out.worst = (region.lower, region.point, region.label)
+                    if region.box not in seen_regions:  # its exact corner values: the worst margin found
+                        seen_regions.add(region.box)
+                        _search(ex, labels, _corners(region.box), out, {}, exact_all=True)
                     continue
                 keep.append(i)
             certified_idx = [i for i in range(len(work)) if not vacuous[i] and flo[i] >= 0]
