@@ -260,6 +260,8 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
                     cell.status, cell.method, cell.lower = CERTIFIED, "monotone-corner", float(flo[i])
                     out.cells.append(cell)
                     continue
+                if prover is not None and deadline is not None and time.monotonic() > deadline:
+                    prover = None  # out of time: the cells left go on (and the loop below stops them)
                 region = None if vacuous[i] or prover is None else prover.proves(cell.bounds)
                 if region is not None:  # the margins' exact bound over the cell's whole region is >= 0
                     cell.status, cell.method, cell.lower = CERTIFIED, "exact-region", _down_float(region.lower)
