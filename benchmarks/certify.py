@@ -21,6 +21,12 @@ Usage: PYTHONPATH=. python benchmarks/certify.py [--cells-per-axis 512 1024] [--
 interpreter (wall and CPU seconds, the load average before and after), beside the baseline in the same run:
 the same command with ``--total-budget 0`` (no budget: what the command did before), stopped after
 ``--baseline-cap`` seconds (default 300) if it has not finished. Writes benchmarks/results/certify_defaults.json.
+
+``--repaired [--baseline TREE]`` (issue 13 item 5): ``provesafe certify`` on lmk-repaired's braking-feasible and
+recursive-feasibility problems of the follower-iv / follower-hv rows at the report's budget (24 cells, depth 4,
+default reading, no cross-check, no time budget), in this tree and, with ``--baseline``, in another checkout
+(e.g. ``git worktree add --detach ../base main``); CPU seconds and the certified volume per obligation. Writes
+benchmarks/results/certify_repaired.json.
 """
 
 from __future__ import annotations
@@ -111,14 +117,15 @@ def _solver_run(problem: Any, protocol: Any, params: Any, n: int, solves: int) -
     return out
 
 
-def _command(extra: list[str], cap: float | None) -> dict[str, Any]:
-    """``provesafe certify --format json`` + *extra* in a subprocess: wall/CPU seconds, verdicts, notes."""
+def _command(extra: list[str], cap: float | None, root: Path | None = None) -> dict[str, Any]:
+    """``provesafe certify --format json`` + *extra* in a subprocess (the tree *root*, default this one): wall/CPU
+    seconds, verdicts, notes, and per obligation its verdict and certified volume fraction."""
     import json
     import resource
     import subprocess
     import sys
 
-    root = Path(__file__).resolve().parents[1]
+    root = root or Path(__file__).resolve().parents[1]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     try:
@@ -141,7 +148,29 @@ def _command(extra: list[str], cap: float | None) -> dict[str, Any]:
     rec["solving_s"] = round(float(doc["meta"].get("seconds", 0)), 1)
     rec["obligations_with_budget_note"] = sum(1 for o in doc["obligations"]
                                               if any("budget" in n for n in o["evidence"].get("notes", [])))
+    rec["obligations"] = {o["id"].split("[")[0]: {"verdict": o["verdict"], "certified_volume": o["evidence"].get(
+        "volume_fraction", {}).get("certified")} for o in doc["obligations"]}
     return rec
+
+
+REPAIRED = ["--variant", "lmk-repaired", "--interpretation", "default", "--cells", "24", "--depth", "4",
+            "--claim", "recursive-feasibility", "--claim", "braking-feasible", "--rule", "single.iv.follower-hv",
+            "--rule", "single.iv.follower-iv", "--no-crosscheck", "--total-budget", "0"]
+"""Issue 13 item 5: lmk-repaired's follower-iv / follower-hv problems at the report's budget (24 cells, depth 4)."""
+
+
+def repaired(baseline: Path | None) -> None:
+    """The ``--repaired`` benchmark: the REPAIRED command in this tree, and in the *baseline* tree beside it."""
+    out: dict[str, Any] = {"benchmark": "certify-repaired", "date": datetime.datetime.now(datetime.UTC).isoformat(
+        timespec="minutes"), "machine": platform.platform(), "cores": os.cpu_count(), "command": REPAIRED,
+        "load_before": os.getloadavg()}
+    if baseline is not None:
+        out["baseline"] = {"tree": str(baseline), **_command(REPAIRED, None, baseline)}
+        print("baseline:", out["baseline"])
+    out["this tree"] = _command(REPAIRED, None)
+    print("this tree:", out["this tree"])
+    out["load_after"] = os.getloadavg()
+    write_json_atomic(Path(__file__).parent / "results" / "certify_repaired.json", out)
 
 
 def defaults(cap: float) -> None:
@@ -160,6 +189,10 @@ def defaults(cap: float) -> None:
 def main() -> None:
     import sys
 
+    if "--repaired" in sys.argv:
+        base = Path(sys.argv[sys.argv.index("--baseline") + 1]) if "--baseline" in sys.argv else None
+        repaired(base)
+        return
     if "--defaults" in sys.argv:
         cap = float(sys.argv[sys.argv.index("--baseline-cap") + 1]) if "--baseline-cap" in sys.argv else 300.0
         defaults(cap)
