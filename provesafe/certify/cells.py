@@ -282,6 +282,14 @@ def decide(problem: Problem, counts: Sequence[int], depth: int, *, refine: int |
             fast = None
         else:
             fast_rest = None
+        if deadline is not None and time.monotonic() > deadline and work:
+            # out of time before this level's interval bounds (the costliest vectorised step): the rest is unknown
+            for rest in work:
+                rest.status, rest.method = UNKNOWN, "time budget exhausted"
+                out.cells.append(rest)
+            out.truncated = True
+            out.timed_out = True
+            return out
         mb = {k: margin_bounds(problem.margins[k], env) for k in labels}
         if fast_rest is not None:
             for k in labels:

@@ -52,7 +52,7 @@ def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: flo
     (``replay.replay``) with the exact ``point`` added. The candidates of a cell (float margin below *below*, float
     constraints above *admissible*) are replayed most negative first until one is confirmed, so that whatever the
     stricter checker confirms, the engine has confirmed at the same or an earlier candidate."""
-    from .replay import replay
+    from .replay import Replayer
 
     if not cells or not problem.margins:
         return {}
@@ -82,10 +82,12 @@ def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: flo
                 continue
     flagged = ok & (worst < below) & (label >= 0)
     out: dict[int, dict[str, Any]] = {}
+    replay = Replayer(problem) if flagged.any() else None
     for ci in range(len(cells)):
         idx = sorted((ci * per + j for j in range(per) if flagged[ci * per + j]), key=lambda i: (worst[i], i))
         for i in idx:  # every candidate until one replays: the checker's candidates are a subset of the engine's
-            rec = replay(problem, points[i], labels[int(label[i])])
+            assert replay is not None
+            rec = replay(points[i], labels[int(label[i])])
             if rec is not None:
                 rec["point"] = points[i]
                 out[ci] = rec
