@@ -42,10 +42,6 @@ def screen_points(bounds: Box) -> list[tuple[Fraction, ...]]:
     return [*itertools.product(*bounds), tuple((lo + hi) / 2 for lo, hi in bounds)]
 
 
-def _float_columns(points: Sequence[tuple[Fraction, ...]], dims: int) -> list[np.ndarray]:
-    return [np.array([float(p[j]) for p in points]) for j in range(dims)]
-
-
 def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: float,
                            admissible: float) -> dict[int, dict[str, Any]]:
     """For each cell (by index) whose screen confirms an exact counterexample: the replayed record
@@ -58,9 +54,8 @@ def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: flo
         return {}
     names = list(problem.names)
     per = 2 ** len(names) + 1
-    points = [pt for b in cells for pt in screen_points(b)]
-    cols = _float_columns(points, len(names))
-    n = len(points)
+    cols = _float_screen_columns(cells, len(names))
+    n = len(cells) * per
     with np.errstate(all="ignore"):
         worst = np.full(n, np.inf)
         label = np.full(n, -1)
@@ -83,15 +78,33 @@ def hidden_counterexamples(problem: Problem, cells: Sequence[Box], *, below: flo
     flagged = ok & (worst < below) & (label >= 0)
     out: dict[int, dict[str, Any]] = {}
     replay = Replayer(problem) if flagged.any() else None
-    for ci in range(len(cells)):
+    for ci in [int(i) for i in np.flatnonzero(flagged.reshape(len(cells), per).any(axis=1))]:
+        pts = screen_points(cells[ci])  # the exact points, only for the cells with a candidate
         idx = sorted((ci * per + j for j in range(per) if flagged[ci * per + j]), key=lambda i: (worst[i], i))
         for i in idx:  # every candidate until one replays: the checker's candidates are a subset of the engine's
             assert replay is not None
-            rec = replay(points[i], labels[int(label[i])])
+            rec = replay(pts[i - ci * per], labels[int(label[i])])
             if rec is not None:
-                rec["point"] = points[i]
+                rec["point"] = pts[i - ci * per]
                 out[ci] = rec
                 break
+    return out
+
+
+def _float_screen_columns(cells: Sequence[Box], dims: int) -> list[np.ndarray]:
+    """Float coordinates of every cell's screen points in ``screen_points`` order (corners, then the centre), one
+    column per variable: each cell bound converted once (the floats only rank the points)."""
+    lo = np.array([[float(b[0]) for b in c] for c in cells], dtype=float).reshape(len(cells), dims)
+    hi = np.array([[float(b[1]) for b in c] for c in cells], dtype=float).reshape(len(cells), dims)
+    corners = list(itertools.product((0, 1), repeat=dims))
+    per = len(corners) + 1
+    out = []
+    for j in range(dims):
+        col = np.empty((len(cells), per))
+        for k, corner in enumerate(corners):
+            col[:, k] = hi[:, j] if corner[j] else lo[:, j]
+        col[:, -1] = (lo[:, j] + hi[:, j]) / 2
+        out.append(col.reshape(-1))
     return out
 
 
