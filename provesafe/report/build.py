@@ -197,7 +197,7 @@ def _build(protocol: Protocol, params: Params, out: Path, interpretation: Interp
         proto_info = {"id": protocol.id, "hash": protocol.hash(), "title": protocol.title,
                       "extends": protocol.extends}
         vers = versions()
-        analysis = analyse(rows, params, repaired_document(protocol, params))
+        analysis = analyse(rows, params, repaired_documents(protocol, params))
         doc = verdicts_document(protocol=proto_info, params=params.to_dict(), rows=rows,
                                 settings=settings.to_dict(), versions=vers, findings=analysis.to_json())
         write_json_atomic(tmp / "verdicts.json", doc)
@@ -214,52 +214,69 @@ def _build(protocol: Protocol, params: Params, out: Path, interpretation: Interp
     return ReportResult(out, rows, summary, counts, seconds, doc)
 
 
-REPAIRED = {"lmk": "lmk-repaired"}
+REPAIRED: dict[str, tuple[str, ...]] = {"lmk": ("lmk-safe", "lmk-repaired")}
+"""The shipped variants built as repairs of a protocol, most complete first (each with a committed report)."""
+
+WHAT_CHANGES = {
+    "lmk-repaired": "a candidate minimal strengthening built from these findings: D0_s and D1_s with floors "
+                    "d_min - a h^2/2, the sign of D1_s's (a_h - a_i) term flipped, and the leader predicted with "
+                    "a^i_min",
+    "lmk-safe": "lmk-repaired plus every further change the engines needed (its file's header motivates each one "
+                "by the obligation that needed it): among them one h^2 constant in every distance, d_s with d_min "
+                "and a^h_min, an HV's turn light gated by the HV rule's (ii), and IVs yielding only to their "
+                "nearest leader",
+}
 
 
-def repaired_document(protocol: Protocol, params: Params) -> dict[str, Any] | None:
-    """The committed report of the protocol's shipped repair (id, description, verdicts), if there is one."""
-    import json
+def _repair_path(repaired: str, params: Params) -> Path:
+    return Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
 
-    repaired = REPAIRED.get(protocol.id)
-    path = Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
-    if not repaired or not path.exists():
-        return None
+
+def repaired_documents(protocol: Protocol, params: Params) -> list[dict[str, Any]]:
+    """The committed reports of the protocol's shipped repairs (id, description, verdicts), most complete first;
+    a repair whose report is not committed (or cannot be read) is left out."""
     from ..catalog import get_protocol
+    from ..safeio import load_json
 
-    doc = json.loads(path.read_text())
-    return {"id": repaired, "description": get_protocol(repaired).description, "verdicts": doc.get("verdicts", [])}
+    out = []
+    for repaired in REPAIRED.get(protocol.id, ()):
+        path = _repair_path(repaired, params)
+        if not path.exists():
+            continue
+        try:
+            doc = load_json(path, lambda m: UsageError(m), max_bytes=200_000_000)
+            verdicts = list(doc.get("verdicts", []))
+        except (UsageError, AttributeError, TypeError):
+            continue
+        out.append({"id": repaired, "description": get_protocol(repaired).description, "verdicts": verdicts})
+    return out
 
 
 def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:
-    """For a protocol with a shipped repaired variant: which refuted obligations its committed report decides."""
-    repaired = REPAIRED.get(protocol.id)
-    if not repaired:
-        return []
-    path = Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
+    """For a protocol with shipped repaired variants: which refuted obligations their committed reports decide."""
     refuted = sorted({r.id for r in rows if r.verdict == "refuted" and r.engine == "prove"})
-    lines = [f"The shipped variant `{repaired}` (provesafe/data/variants/{repaired}.toml) is a candidate minimal "
-             "strengthening built from these findings: D0_s and D1_s with floors d_min - a h^2/2, the sign of D1_s's "
-             "(a_h - a_i) term flipped, and the leader predicted with a^i_min."]
-    if not path.exists() or not refuted:
-        return lines
-    from ..safeio import load_json
-
-    try:
-        other = load_json(path, lambda m: UsageError(m), max_bytes=200_000_000)
+    docs = {d["id"]: d for d in repaired_documents(protocol, params)}
+    lines = []
+    for repaired in REPAIRED.get(protocol.id, ()):
+        lines.append(f"The shipped variant `{repaired}` (provesafe/data/variants/{repaired}.toml) is "
+                     f"{WHAT_CHANGES.get(repaired, 'a repair of this protocol')}.")
+        path = _repair_path(repaired, params)
+        if not refuted:
+            continue
+        if repaired not in docs:
+            if path.exists():
+                lines.append(f"Its committed report ({path.as_posix()}) cannot be read (not a verdicts file of this "
+                             "provesafe), so it is not compared here.")
+            continue
         verdict: dict[str, set[str]] = {}
-        for r in other["verdicts"]:
-            if r["engine"] == "prove":
-                verdict.setdefault(str(r["id"]), set()).add(str(r["verdict"]))
-    except (UsageError, KeyError, TypeError, AttributeError):
-        lines.append(f"Its committed report ({path.as_posix()}) cannot be read (not a verdicts file of this "
-                     "provesafe), so it is not compared here.")
-        return lines
-    fixed = [i for i in refuted if verdict.get(i) and verdict[i] <= {"proved", "certified"}]
-    still = [i for i in refuted if verdict.get(i) and "refuted" in verdict[i]]
-    lines.append(f"In its committed report ({path.parent.as_posix()}/), the same engines prove " +
-                 (", ".join(f"`{i}`" for i in fixed) if fixed else "none") + " of the obligations refuted here"
-                 + (f"; still refuted there: {', '.join(f'`{i}`' for i in still)}." if still else "."))
+        for r in docs[repaired]["verdicts"]:
+            if isinstance(r, dict) and r.get("engine") == "prove":
+                verdict.setdefault(str(r.get("id")), set()).add(str(r.get("verdict")))
+        fixed = [i for i in refuted if verdict.get(i) and verdict[i] <= {"proved", "certified"}]
+        still = [i for i in refuted if verdict.get(i) and "refuted" in verdict[i]]
+        lines.append(f"In its committed report ({path.parent.as_posix()}/), the same engines prove " +
+                     (", ".join(f"`{i}`" for i in fixed) if fixed else "none") + " of the obligations refuted here"
+                     + (f"; still refuted there: {', '.join(f'`{i}`' for i in still)}." if still else "."))
     return lines
 
 

@@ -323,8 +323,9 @@ def _assumption_text(aids: list[str], status: dict[str, list[str]]) -> str:
     return "; ".join(out)
 
 
-def findings(rows: list[Row], params: Params, repaired: dict[str, Any] | None = None) -> list[Finding]:
-    """The findings table (module docstring); *repaired*: a shipped repair's id, description and verdicts."""
+def findings(rows: list[Row], params: Params, repaired: list[dict[str, Any]] | None = None) -> list[Finding]:
+    """The findings table (module docstring); *repaired*: the shipped repairs' ids, descriptions and verdicts,
+    most complete first."""
     status = assumption_status(rows)
     out = []
     for prop in PROPERTIES:
@@ -384,28 +385,34 @@ def findings(rows: list[Row], params: Params, repaired: dict[str, Any] | None = 
     return out
 
 
-def _repair_text(prop: str, prs: list[Row], repaired: dict[str, Any] | None) -> str:
-    if not repaired:
-        return ""
+def _repair_text(prop: str, prs: list[Row], repaired: list[dict[str, Any]] | None) -> str:
+    """Which shipped repair's committed report decides the refuted rows of *prop*: the first (most complete)
+    repair that proves or clears any of them, with the ones it leaves; else "none known" naming what stays
+    refuted in each."""
     refuted_ids = sorted({r.id for r in prs if r.verdict == "refuted"})
-    if not refuted_ids:
+    if not repaired or not refuted_ids:
         return ""
-    there: dict[str, set[str]] = {}
-    for r in repaired.get("verdicts", []):
-        there.setdefault(r["id"], set()).add(r["verdict"])
-    fixed = [i for i in refuted_ids if there.get(i) and "refuted" not in there[i] and there[i] <= {*HELD}]
-    searched = [i for i in refuted_ids if there.get(i) and "refuted" not in there[i] and i not in fixed]
-    still = [i for i in refuted_ids if "refuted" in there.get(i, set())]
-    name = repaired.get("id", "")
-    if not fixed and not searched:
-        return f"none known: `{name}` does not fix it (still refuted there: {', '.join(still[:3])})" if still else ""
-    text = f"`{name}` ({repaired.get('description', '')}): its committed report proves " + (
-        ", ".join(f"`{i}`" for i in fixed) or "none")
-    if searched:
-        text += "; no counterexample found there for " + ", ".join(f"`{i}`" for i in searched)
-    if still:
-        text += "; still refuted there: " + ", ".join(f"`{i}`" for i in still)
-    return text
+    nones = []
+    for doc in repaired:
+        there: dict[str, set[str]] = {}
+        for r in doc.get("verdicts", []):
+            there.setdefault(r["id"], set()).add(r["verdict"])
+        fixed = [i for i in refuted_ids if there.get(i) and "refuted" not in there[i] and there[i] <= {*HELD}]
+        searched = [i for i in refuted_ids if there.get(i) and "refuted" not in there[i] and i not in fixed]
+        still = [i for i in refuted_ids if "refuted" in there.get(i, set())]
+        name = doc.get("id", "")
+        if not fixed and not searched:
+            if still:
+                nones.append(f"`{name}` does not fix it (still refuted there: {', '.join(still[:3])})")
+            continue
+        text = f"`{name}` ({doc.get('description', '')}): its committed report proves " + (
+            ", ".join(f"`{i}`" for i in fixed) or "none")
+        if searched:
+            text += "; no counterexample found there for " + ", ".join(f"`{i}`" for i in searched)
+        if still:
+            text += "; still refuted there: " + ", ".join(f"`{i}`" for i in still)
+        return text
+    return f"none known: {'; '.join(nones)}" if nones else ""
 
 
 # -- root causes ------------------------------------------------------------------------------------------
@@ -515,7 +522,7 @@ class Analysis:
                               "not_formalised": c.reason} for c in self.coverage]}
 
 
-def analyse(rows: list[Row], params: Params, repaired: dict[str, Any] | None = None) -> Analysis:
+def analyse(rows: list[Row], params: Params, repaired: list[dict[str, Any]] | None = None) -> Analysis:
     """Witnesses (cached on the rows), findings, root causes and coverage."""
     for r in rows:
         witness_of(r, params)
