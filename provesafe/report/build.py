@@ -245,9 +245,12 @@ def repaired_documents(protocol: Protocol, params: Params) -> list[dict[str, Any
             continue
         try:
             doc = load_json(path, lambda m: UsageError(m), max_bytes=200_000_000)
-            verdicts = list(doc.get("verdicts", []))
-        except (UsageError, AttributeError, TypeError):
+            verdicts = list(doc["verdicts"])
+        except (UsageError, AttributeError, TypeError, KeyError):
             continue
+        if not all(isinstance(r, dict) and isinstance(r.get("id"), str) and isinstance(r.get("verdict"), str)
+                   and isinstance(r.get("engine"), str) for r in verdicts):
+            continue  # not a verdicts file of this provesafe: not compared (``_repairs`` says so)
         out.append({"id": repaired, "description": get_protocol(repaired).description, "verdicts": verdicts})
     return out
 
@@ -270,8 +273,8 @@ def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:
             continue
         verdict: dict[str, set[str]] = {}
         for r in docs[repaired]["verdicts"]:
-            if isinstance(r, dict) and r.get("engine") == "prove":
-                verdict.setdefault(str(r.get("id")), set()).add(str(r.get("verdict")))
+            if r["engine"] == "prove":
+                verdict.setdefault(r["id"], set()).add(r["verdict"])
         fixed = [i for i in refuted if verdict.get(i) and verdict[i] <= {"proved", "certified"}]
         still = [i for i in refuted if verdict.get(i) and "refuted" in verdict[i]]
         lines.append(f"In its committed report ({path.parent.as_posix()}/), the same engines prove " +
