@@ -80,6 +80,16 @@ class Batch:
 
     def values(self, *args: Fraction | int) -> list[Fraction]:
         """Every expression at the point *args* (in the order of ``names``), exactly."""
+        vals = self._run(args)
+        return [Fraction(int(v.p), int(v.q)) for v in (vals[o] for o in self.outputs)]
+
+    def minimum(self, *args: Fraction | int) -> Fraction:
+        """The smallest of the expressions at the point *args*, exactly (one conversion to ``Fraction``)."""
+        vals = self._run(args)
+        m = min(vals[o] for o in self.outputs)
+        return Fraction(int(m.p), int(m.q))
+
+    def _run(self, args: Sequence[Fraction | int]) -> list[Any]:
         vals: list[Any] = list(self._template)
         for i, a in enumerate(args):
             x = Fraction(a)
@@ -102,4 +112,4 @@ class Batch:
             else:
                 acc = abs(vals[src[0]])
             vals[dest] = acc
-        return [Fraction(int(v.p), int(v.q)) for v in (vals[o] for o in self.outputs)]
+        return vals

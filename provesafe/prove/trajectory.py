@@ -103,6 +103,43 @@ class Horizon:
                       exact_function(advance.xreplace(sub).xreplace({K: k}).xreplace(values), ["vL"]))
                      for k in range(params.horizon)]
         self._lead: dict[Fraction, list[tuple[Fraction, Fraction]]] = {}
+        self._program = self._compile(protocol, interp, rule_key, speed, advance, sub, values)
+
+    def _compile(self, protocol: Protocol, interp: Interpretation, rule_key: str, speed: Any, advance: Any,
+                 sub: dict[Any, Any], values: dict[Any, Any]) -> Any:
+        """The N margins of the plan (u0, then maximal braking) as one straight-line exact program in
+        (u0, vL, gap), built from the same kinematics (``speed_bounds``, ``step_1d`` on sympy inputs) and the
+        same protocol expressions as the loop of ``_worst_loop``; None when the program cannot express them
+        (the loop is then used). Speed only: both compute the same exact rationals."""
+        import sympy as sp
+
+        from ..protocol import K
+        from ..vocabulary import SYM
+        from .exacteval import Batch
+
+        u0, gap = sp.Symbol("u0"), SYM["gap"]
+        vc = self.params.vehicle(self.cls)
+
+        def q(x: Fraction) -> sp.Rational:
+            return sp.Rational(x.numerator, x.denominator)
+
+        h, a, a_max, v_max = q(self.params.h), q(self.a), q(vc.a_max), q(vc.v_max)
+        dist = protocol.rule_distance(rule_key, interp).xreplace(values)
+        cur: sp.Expr = u0
+        x, xL = sp.Integer(0), gap
+        margins = []
+        for k in range(self.params.horizon):
+            if k:
+                cur = speed_bounds(cur, a, a_max, v_max, h).lower
+            s_k = speed.xreplace(sub).xreplace({K: k}).xreplace(values)
+            adv_k = advance.xreplace(sub).xreplace({K: k}).xreplace(values)
+            x = step_1d(x, cur, h)
+            xL = step_1d(xL, adv_k, h)
+            margins.append(xL - x - dist.xreplace({SYM["v"]: cur, SYM["vL"]: s_k}))
+        try:
+            return Batch.compile(margins, ["u0", "vL", "gap"])
+        except ValueError:
+            return None
 
     def lead(self, vL: Fraction) -> list[tuple[Fraction, Fraction]]:
         got = self._lead.get(vL)
@@ -115,8 +152,15 @@ class Horizon:
     def worst(self, v: Fraction, vL: Fraction, gap: Fraction, first: Fraction | None = None) -> Fraction:
         """The smallest of the N margins of the maximal-braking plan (after *first*, if given) [m]."""
         vc = self.params.vehicle(self.cls)
+        cur = speed_bounds(v, self.a, vc.a_max, vc.v_max, self.params.h).lower if first is None else first
+        if self._program is not None:
+            return self._program.minimum(cur, vL, gap)  # type: ignore[no-any-return]
+        return self._worst_loop(cur, vL, gap)
+
+    def _worst_loop(self, cur: Fraction, vL: Fraction, gap: Fraction) -> Fraction:
+        """``worst`` step by step (closures over ``Fraction``): the plan starts with the move *cur*."""
+        vc = self.params.vehicle(self.cls)
         h = self.params.h
-        cur = speed_bounds(v, self.a, vc.a_max, vc.v_max, h).lower if first is None else first
         x, xL = Fraction(0), gap
         worst: Fraction | None = None
         for k, (s_k, adv_k) in enumerate(self.lead(vL)):
