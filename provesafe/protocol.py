@@ -96,6 +96,12 @@ class Protocol:
     whichever that is, so a vehicle of C^Yield beyond its own leader switches its row to that leader to d_s.
     ``nearest``: only when the nearest is itself in C^Yield; otherwise the IV keeps its ordinary row to its own
     leader, which stands between it and every vehicle of C^Yield."""
+    yield_gap: bool = False
+    """Whether an IV yields to a vehicle of C^Yield only while its gap to it is at least the yield row's distance
+    (``multi.iv.yield`` at the two vehicles' speeds; ``[gates] iv_yield_gap``). The paper (``False``): to every
+    vehicle of C^Yield, at any gap. With the gate a vehicle of C^Yield below the yield row is not yielded to (the IV
+    keeps its rows to the others); the HV rule's (ii) and condition (iii) are the same inequality at the start of
+    a lane change, so a vehicle cannot start merging in front of an IV that does not yield to it."""
     origin: str | None = field(default=None, compare=False)
 
     # -- distances -----------------------------------------------------------------------------
@@ -255,6 +261,7 @@ class Protocol:
             # only when set, so the protocols without a gate (the paper's, earlier variants) keep their hashes
             **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
+            **({"yield_gap": True} if self.yield_gap else {}),
         }
 
     def hash(self) -> str:
@@ -285,6 +292,7 @@ class Protocol:
                                "strict": c.strict, "source": c.source} for k, c in self.conditions.items()},
             **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
+            **({"yield_gap": True} if self.yield_gap else {}),
         }
 
 

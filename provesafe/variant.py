@@ -181,14 +181,17 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
         cond = Condition(cid, old.who, old.gap, dist, cargs, extra, strict, f"variant {name}")
         conditions[cid] = cond
     gates = _table(data.get("gates", {}), field="gates", src=src)
-    _keys(gates, ("hv_light", "iv_yield"), prefix="gates.", src=src)
+    _keys(gates, ("hv_light", "iv_yield", "iv_yield_gap"), prefix="gates.", src=src)
     light_gate = _light_gate(gates, base.light_gate, conditions, src=src)
     yield_to = gates.get("iv_yield", base.yield_to)
     if not isinstance(yield_to, str) or yield_to not in YIELD_TO:
         raise _fail(f"must be one of {', '.join(repr(x) for x in YIELD_TO)}", src, "gates.iv_yield", yield_to)
+    yield_gap = gates.get("iv_yield_gap", base.yield_gap)
+    if not isinstance(yield_gap, bool):
+        raise _fail("must be true or false", src, "gates.iv_yield_gap", yield_gap)
     proto = Protocol(id=name, title=f"variant {name} of {base_name}", description=desc, distances=distances,
                      rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src,
-                     light_gate=light_gate, yield_to=yield_to)
+                     light_gate=light_gate, yield_to=yield_to, yield_gap=yield_gap)
     for cid in conditions:  # every condition's right-hand side must be a length
         try:
             require_dimension(proto.condition_rhs(cid), LENGTH, field=f"conditions.{cid}", source=src)

@@ -101,6 +101,22 @@ def yielding(protocol: Protocol, *, any_yield: bool, nearest_in_yield: bool) -> 
     return any_yield if protocol.yield_to == "all" else nearest_in_yield
 
 
+def yield_gap_gated(protocol: Protocol) -> bool:
+    """Whether an IV yields to a vehicle of C^Yield only while its gap to it is at least the yield row's distance
+    (``Protocol.yield_gap``, ``[gates] iv_yield_gap``; the paper: at any gap). The simulator filters C^Yield with
+    ``yields_at``; the claims of ``lanechange.yield-entry`` then take the yield row at entry as a hypothesis and add
+    the obligation that a vehicle starting its lane change ahead of an IV is yielded to (``lane_pairs``)."""
+    return protocol.yield_gap
+
+
+def yields_at(protocol: Protocol, yield_margin: Any) -> bool:
+    """Whether an IV yields to a vehicle of C^Yield whose yield-row margin is *yield_margin* = gap - D(v, vL) [m]
+    (row ``multi.iv.yield``, v the IV's speed, vL the other's): always in the paper; with the gate
+    (``yield_gap_gated``) only when ``yield_margin >= 0`` (any number kind; a ``ball.Ball`` comparison is decided
+    for the whole ball or raises)."""
+    return bool(yield_margin >= 0) if yield_gap_gated(protocol) else True
+
+
 @dataclass(frozen=True)
 class ConditionCheck:
     """One condition as the engines evaluate it: margin = gap - rhs [m] in ``gap``, ``v`` (own speed), the other

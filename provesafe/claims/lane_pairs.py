@@ -12,7 +12,9 @@ Parameters stay symbolic. The pairs, for an IV c^i changing from lane beta to al
 * an IV yielding to a vehicle in processing (following protocol (ii), row ``multi.iv.yield``): ``braking_step``
   / ``step_invariance`` (the row is kept), ``yield_entry_light`` and ``yield_entry_start`` (the row when the
   vehicle enters C^Yield: an HV switching its light on, an IV starting its lane change), ``yield_entry_hv_start``
-  (the HV rule's (ii) when an HV starts its lane change);
+  (the HV rule's (ii) when an HV starts its lane change); under the gate ``Protocol.yield_gap`` (an IV yields only
+  at gap >= its yield row) ``yielded_to_start`` / ``yielded_to_hv_start`` (a vehicle starting its lane change in
+  front of an IV is yielded to);
 * an HV in processing (row ``multi.hv.processing`` to c^j1 and c^j2): ``braking_step`` with the HV rule's (i)
   or its free/wait row as hypothesis;
 * an HV behind c^i in the target lane: ``hv_behind_invariant`` (condition (iv) with the time left) and
@@ -157,6 +159,16 @@ def yield_leader_brake(interp: Interpretation) -> str:
 
 # -- entering C^Yield ------------------------------------------------------------------------------------------
 
+def yield_gap_gate(protocol: Protocol, interp: Interpretation, *, speed: sp.Expr = v, lead_speed: sp.Expr = vL,
+                   gap0: sp.Expr = gap) -> tuple[Bound, ...]:
+    """The gate ``Protocol.yield_gap`` (``lane_change.yield_gap_gated``) as constraints: an IV yields to a vehicle
+    of C^Yield only at gap0 >= its yield row D(speed, lead_speed); none in the paper (it yields at any gap)."""
+    if not LC.yield_gap_gated(protocol):
+        return ()
+    return (Bound(gap0 - initial_distance(protocol, YIELD_ROW, interp, speed=speed, lead_speed=lead_speed),
+                  "the IV yields only at gap >= its yield row (Protocol.yield_gap)"),)
+
+
 def yield_entry_light(protocol: Protocol, interp: Interpretation, horizon: int,
                       gate: Sequence[Bound] = ()) -> Claim:
     """An HV that switches its light on (free -> wait) beside or ahead of an IV in the lane it wants (x_h >= x_i)
@@ -166,7 +178,8 @@ def yield_entry_light(protocol: Protocol, interp: Interpretation, horizon: int,
     the light may go on, read with the IV as the vehicle behind in the target lane) is always added. v: the IV's
     speed, vL: the HV's, gap = x_h - x_i."""
     own_gate = tuple(_condition(protocol, cid, interp, planner_behind=True) for cid in LC.light_gate(protocol))
-    cons = (*speed_box(), Bound(gap, "gap >= 0 (the HV beside or ahead of the IV)"), *own_gate, *gate)
+    cons = (*speed_box(), Bound(gap, "gap >= 0 (the HV beside or ahead of the IV)"), *own_gate,
+            *yield_gap_gate(protocol, interp), *gate)
     return Claim("yield-entry-light", f"an HV's light going on leaves the IV's yield row satisfiable ({horizon} rows)",
                  (v, vL, gap), cons, horizon_margins(protocol, YIELD_ROW, interp, horizon),
                  source="Section III (C^Yield, turn lights); following protocol (ii); Fig. 3 free -> wait")
@@ -178,7 +191,8 @@ def yield_entry_start(protocol: Protocol, interp: Interpretation, horizon: int) 
     c^k moves with any speed u its class allows (c^i is not its leader yet) and c^i with w on a straight first slot
     (lane-change a_min); v, vL: c^k's and c^i's speeds, gap = x(c^i) - x(c^k) at t."""
     cons = (*speed_box(), _condition(protocol, "iv.iii", interp, planner_behind=True),
-            *_range(u, v, a_i, "u"), *_range(w, vL, LC.lane_a(interp), "w"))
+            *_range(u, v, a_i, "u"), *_range(w, vL, LC.lane_a(interp), "w"),
+            *yield_gap_gate(protocol, interp, speed=u, lead_speed=w, gap0=gap + (w - u) * h))
     margins = horizon_margins(protocol, YIELD_ROW, interp, horizon, start=u, lead_speed=w, gap0=gap + (w - u) * h)
     return Claim("yield-entry-start", "condition (iii) leaves the follower's yield row satisfiable when the lane "
                  "change starts", (v, vL, gap, u, w), cons, margins,
@@ -192,6 +206,31 @@ def yield_entry_hv_start(protocol: Protocol, interp: Interpretation, horizon: in
     cond = _condition(protocol, "hv.ii", interp, planner_behind=True)
     return Claim("yield-entry-hv", "the HV rule's (ii) leaves the yielding IV's row satisfiable",
                  (v, vL, gap), (*speed_box(), cond), horizon_margins(protocol, YIELD_ROW, interp, horizon),
+                 gap_hypothesis=gap - cond.expr, source="Rule for HVs in multi-lane traffic (ii); following "
+                 "protocol (ii)")
+
+
+def yielded_to_start(protocol: Protocol, interp: Interpretation) -> Claim:
+    """Under the gate ``Protocol.yield_gap``: an IV c^i that starts its lane change at t (condition (iii) for the IV
+    c^k behind it in the target lane) is yielded to at t+h, when it enters c^k's C^Yield: the gap then is at least
+    c^k's yield row, else c^k keeps following its own leader while c^i merges in front of it. The slot [t, t+h)
+    as in ``yield_entry_start`` (v, vL: c^k's and c^i's speeds at t, u, w: at t+h, gap = x(c^i) - x(c^k) at t)."""
+    cons = (*speed_box(), _condition(protocol, "iv.iii", interp, planner_behind=True),
+            *_range(u, v, a_i, "u"), *_range(w, vL, LC.lane_a(interp), "w"))
+    g1 = gap + (w - u) * h
+    return Claim("yielded-to-start", "condition (iii) puts the lane-changing IV at the follower's yield row when it "
+                 "enters C^Yield", (v, vL, gap, u, w), cons,
+                 {"t+h": g1 - initial_distance(protocol, YIELD_ROW, interp, speed=u, lead_speed=w)},
+                 source="Lane change protocol (iii); C^Yield (14); following protocol (ii)")
+
+
+def yielded_to_hv_start(protocol: Protocol, interp: Interpretation) -> Claim:
+    """Under the gate ``Protocol.yield_gap``: an HV that starts its lane change (the HV rule's (ii) for the vehicle
+    c^i behind it in the target lane) is yielded to by c^i if c^i is an IV: the gap is at least c^i's yield row
+    (with its light on the HV is in C^Yield already; v: c^i's speed, vL: the HV's, gap = x_h - x(c^i))."""
+    cond = _condition(protocol, "hv.ii", interp, planner_behind=True)
+    return Claim("yielded-to-hv", "the HV rule's (ii) puts the HV at the IV's yield row when it starts",
+                 (v, vL, gap), (*speed_box(), cond), {"t": gap - initial_distance(protocol, YIELD_ROW, interp)},
                  gap_hypothesis=gap - cond.expr, source="Rule for HVs in multi-lane traffic (ii); following "
                  "protocol (ii)")
 

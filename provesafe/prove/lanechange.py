@@ -268,6 +268,34 @@ def _yield_horizon_replay(protocol: Protocol, interp: Interpretation, params: Pa
     return run
 
 
+def _yields(protocol: Protocol, interp: Interpretation, params: Params, v: Fraction, vl: Fraction, g: Fraction,
+            ) -> tuple[bool, Fraction]:
+    """Whether an IV at speed *v* yields to a vehicle of C^Yield at speed *vl* and gap *g* (``LC.yields_at``: always
+    in the paper, under ``Protocol.yield_gap`` only at gap >= its yield row) and the yield-row margin [m]."""
+    m = g - R.rule_distance(protocol, interp, params, LP.YIELD_ROW, v, vl)
+    return LC.yields_at(protocol, m), m
+
+
+def _yielded_to_start_part(protocol: Protocol, params: Params, interp: Interpretation) -> Any:
+    """Under ``Protocol.yield_gap``: the IV starting its lane change is yielded to at t+h (``LP.yielded_to_start``),
+    replayed exactly over the slot as in ``_entry_start_replay``."""
+    cond = _condition_holds(protocol, interp, params, "iv.iii")
+    a_lane = _a(params, LC.lane_a_name(interp))
+
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        v, vl, g, uu, ww = pt["v"], pt["vL"], pt["gap"], pt["u"], pt["w"]
+        ok, cm = cond(g, **_slots(protocol, "iv.iii", v=v, vF=v, vL=vl))
+        ok = ok and g > 0 and _within(uu, *_straight(v, params.a_i, params)) and \
+            _within(ww, *_straight(vl, a_lane, params))
+        g1 = step_1d(g, ww, params.h) - step_1d(Fraction(0), uu, params.h)
+        _, m = _yields(protocol, interp, params, uu, ww, g1)
+        return R.ReplayResult(ok and m < 0, m, f"slot [t, t+h): u={fstr(uu)}, w={fstr(ww)}; at t+h gap={fstr(g1)}, "
+                              f"gap - yield row = {fstr(m)}; condition (iii) at t: gap - rhs = {fstr(cm)}",
+                              admissible=ok)
+    return _part("entry: condition (iii) -> the IV behind yields to the lane-changing IV one slot later "
+                 "(Protocol.yield_gap)", LP.yielded_to_start(protocol, interp), "all", run, params)
+
+
 def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Params) -> Replay:
     cond = _condition_holds(protocol, interp, params, "iv.iii")
     a_lane = _a(params, LC.lane_a_name(interp))
@@ -278,8 +306,9 @@ def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Para
         ok = ok and g > 0 and _within(uu, *_straight(v, params.a_i, params)) and \
             _within(ww, *_straight(vl, a_lane, params))
         g1 = step_1d(g, ww, params.h) - step_1d(Fraction(0), uu, params.h)
+        yok, _ = _yields(protocol, interp, params, uu, ww, g1)  # Protocol.yield_gap: yielded to at t+h only then
         res = R.horizon(protocol, interp, params, LP.YIELD_ROW, uu, ww, g1)
-        res.admissible = ok
+        res.admissible = ok = ok and yok
         res.violated = res.violated and ok
         res.detail = (f"slot [t, t+h): the IV behind moves with u={fstr(uu)}, the lane-changing IV with w={fstr(ww)} "
                       f"(straight); at t+h gap={fstr(g1)} and the yield row's {res.detail} (maximal braking); "
@@ -298,6 +327,9 @@ def yield_entry_parts(protocol: Protocol, params: Params, interp: Interpretation
         for gate in gates:  # the protocol's gate on the light (none in the paper)
             g_ok, g_m = gate(pt)
             ok, m = ok and g_ok, min(m, g_m)
+        if LC.yield_gap_gated(protocol):  # the IV yields only at gap >= its yield row (Protocol.yield_gap)
+            y_ok, y_m = _yields(protocol, interp, params, pt["v"], pt["vL"], pt["gap"])
+            ok, m = ok and y_ok, min(m, y_m)
         return ok, m
     return [
         _part("entry: an HV switches its light on beside or ahead of the IV (free -> wait)",
@@ -307,6 +339,7 @@ def yield_entry_parts(protocol: Protocol, params: Params, interp: Interpretation
               LP.yield_entry_start(protocol, interp, N), "all", _entry_start_replay(protocol, interp, params),
               params),
         *(_yield_beyond_part(protocol, params, interp, leader) for leader in ("iv", "hv")),
+        *([_yielded_to_start_part(protocol, params, interp)] if LC.yield_gap_gated(protocol) else []),
     ]
 
 
@@ -344,6 +377,16 @@ def hv_change_parts(protocol: Protocol, params: Params, interp: Interpretation) 
                        _yield_horizon_replay(protocol, interp, params,
                                              _cond_hyp(protocol, interp, params, "hv.ii", planner_behind=True)),
                        params))
+    if LC.yield_gap_gated(protocol):  # an IV yields only at gap >= its yield row: the HV starting must be there
+        hv_ii = _cond_hyp(protocol, interp, params, "hv.ii", planner_behind=True)
+
+        def yielded(pt: dict[str, Fraction]) -> R.ReplayResult:
+            ok, cm = hv_ii(pt)
+            _, m = _yields(protocol, interp, params, pt["v"], pt["vL"], pt["gap"])
+            return R.ReplayResult(ok and m < 0, m, f"gap - yield row = {fstr(m)}; the HV rule's (ii): gap - rhs = "
+                                  f"{fstr(cm)}", admissible=ok)
+        parts.append(_part("behind: the HV rule's (ii) -> the IV behind in the target lane yields to the HV "
+                           "(Protocol.yield_gap)", LP.yielded_to_hv_start(protocol, interp), "all", yielded, params))
     return parts
 
 

@@ -301,7 +301,7 @@ class _Run:
             if self.fsm[i] == "processing":
                 self.decide_processing(step, i, u, status, drow, mrow)
                 continue
-            yld = sorted(safety_sets(sview, i).yield_)
+            yld = [c for c in sorted(safety_sets(sview, i).yield_) if self.yielded_to(i, c)]
             cand = same + [c for c in yld if c not in same]
             if not cand:
                 a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
@@ -327,6 +327,18 @@ class _Run:
                         self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, self.num,
                         self.reference)
         return u
+
+    def yielded_to(self, i: int, c: int) -> bool:
+        """Whether IV *i* yields to vehicle *c* of its C^Yield (``lane_change.yields_at``: with the gate
+        ``Protocol.yield_gap`` only while the gap is at least the yield row ``multi.iv.yield`` at their speeds)."""
+        if not lane_change.yield_gap_gated(self.protocol):
+            return True
+        behind = [k for k in range(self.n) if k != i and self.beta[k] == self.beta[i] and self.x[k] < self.x[i]]
+        kb = max(behind, key=lambda k: (self.x[k], -k)) if behind else None
+        key = self.protocol.rule_key("multi", "iv", self.cls[c], None if kb is None else self.cls[kb], self.interp,
+                                     yielding=True)
+        self.model(key)
+        return lane_change.yields_at(self.protocol, self.x[c] - self.x[i] - self.dists[key](self.vx[i], self.vx[c]))
 
     def decide_hv(self, step: int, i: int, same: list[int], lo: float, hi: float, u: list[Any], drow: list[float],
                   mrow: list[float]) -> None:

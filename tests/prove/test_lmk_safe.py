@@ -27,6 +27,9 @@ from provesafe.vocabulary import SYM
 PAPER = load_params("paper")
 SAFE = get_protocol("lmk-safe")
 REPAIRED = get_protocol("lmk-repaired")
+NO_GAP = {"iv_yield_gap": False}
+"""Item 10 undone: item 10 alone also keeps an IV from yielding where items 6 and 9 act (at a gap below its yield
+row), so their tests undo it too."""
 
 
 def without(name: str, **tables: Any) -> Protocol:
@@ -118,7 +121,7 @@ def test_item6_the_light_gate_excludes_the_counterexample() -> None:
         held = [sp.Rational(b.expr.xreplace(point)) for b in claim.constraints]
         return held, [sp.Rational(m.xreplace(point)) for m in claim.margins.values()]
 
-    held, margins = at(without("gate", gates={"hv_light": []}))
+    held, margins = at(without("gate", gates={"hv_light": [], **NO_GAP}))
     assert all(x >= 0 for x in held) and min(margins) < 0
     held, _ = at(SAFE)
     assert min(held) < 0
@@ -129,7 +132,7 @@ def test_item6_the_light_gate_changes_prove() -> None:
     """Item 6, prove: without the gate an HV's light going on beside an IV leaves its yield row unsatisfiable
     (lanechange.yield-entry refuted); with it the entry is proved."""
     reading = "ds.dmin=with-dmin,lane.a=hv"
-    ungated = without("gate", gates={"hv_light": []})
+    ungated = without("gate", gates={"hv_light": [], **NO_GAP})
     assert {"refuted"} == verdicts(ungated, "lanechange.yield-entry", reading)
     assert {"proved"} == verdicts(SAFE, "lanechange.yield-entry", reading)
 
@@ -143,7 +146,7 @@ def _abreast() -> Scenario:
 def test_item6_the_light_gate_changes_the_simulator() -> None:
     """Item 6, simulator: without the gate the HV's light goes on at once and the IV's MPC (5) with the yield row
     is infeasible; with it the light stays off (counted in meta['light_gated']) and the IV never yields."""
-    ungated = run(_abreast(), without("gate", gates={"hv_light": []}), PAPER)
+    ungated = run(_abreast(), without("gate", gates={"hv_light": [], **NO_GAP}), PAPER)
     assert "multi.iv.yield" in ungated.meta["rule_keys"][1]
     assert "mpc-infeasible" in {v.property for v in ungated.violations}
     gated = run(_abreast(), SAFE, PAPER)
@@ -199,9 +202,88 @@ def _light_ahead_of_the_leader() -> Scenario:
 def test_item9_yield_to_the_nearest_changes_the_simulator() -> None:
     """Item 9, simulator: with the paper's rule IV 1 switches to the yield row against IV 0 once the HV's light is
     on ahead of IV 0, and MPC (5) is infeasible; with yield_to=nearest it keeps following IV 0 and nothing fails."""
-    paper_rule = run(_light_ahead_of_the_leader(), without("yield-all", gates={"iv_yield": "all"}), PAPER)
+    paper_rule = run(_light_ahead_of_the_leader(), without("yield-all", gates={"iv_yield": "all", **NO_GAP}), PAPER)
     assert "multi.iv.yield" in paper_rule.meta["rule_keys"][1]
     assert "mpc-infeasible" in {v.property for v in paper_rule.violations}
     nearest = run(_light_ahead_of_the_leader(), SAFE, PAPER)
     assert "multi.iv.yield" not in nearest.meta["rule_keys"][1]
     assert not nearest.violations
+
+
+# -- item 10: an IV yields only at gap >= its yield row, a protocol field every engine reads --------------------
+
+def test_yield_gap_is_protocol_data() -> None:
+    """[gates] iv_yield_gap reaches Protocol.yield_gap, is inherited, is in the hash only when set (the paper's and
+    the older protocols keep theirs), and takes only true / false."""
+    assert SAFE.yield_gap
+    assert not REPAIRED.yield_gap and not get_protocol("lmk").yield_gap
+    assert "yield_gap" not in REPAIRED.canonical() and "yield_gap" in SAFE.canonical()
+    ungapped = without("yield-gap", **{"gates": NO_GAP})
+    assert not ungapped.yield_gap and "yield_gap" not in ungapped.canonical()
+    gapped = without("yield-gap", gates={})
+    assert gapped.yield_gap and gapped.hash() != ungapped.hash()
+    with pytest.raises(InvalidVariant) as err:
+        without("yield-gap-bad", gates={"iv_yield_gap": "yes"})
+    assert "iv_yield_gap" in str(err.value.field)
+
+
+def test_yields_at_reads_the_gate() -> None:
+    """lane_change.yields_at: the paper yields at any gap; with the gate only at a non-negative yield-row margin."""
+    from provesafe.claims import lane_change as LC
+    assert LC.yields_at(REPAIRED, F(-1)) and LC.yields_at(SAFE, F(0)) and not LC.yields_at(SAFE, F(-1, 10000))
+
+
+def test_item10_the_entry_claims_take_the_gate() -> None:
+    """Item 10, the claims (exact points): with the gate alone (item 6 undone) the HV's light going on 1 m ahead of
+    an IV at rest no longer puts it into a yield row it cannot keep (the gate excludes the point); and the new
+    obligation that a vehicle starting its lane change is yielded to fails with condition (iii) as printed (item 8
+    undone: at rest at gap d_s(0), the IV behind accelerating over the slot is below its yield row at t+h)."""
+    interp = Interpretation.parse("ds.dmin=with-dmin,lane.a=hv")
+    light = {SYM["v"]: 0, SYM["vL"]: 0, SYM["gap"]: 1}
+    claim = LP.yield_entry_light(without("gate", gates={"hv_light": []}), interp, PAPER.horizon)
+    held = [sp.Rational(b.expr.xreplace(light)) for b in claim.substituted(PAPER.subs("iv")).constraints]
+    assert min(held) < 0
+    back = without("cond-iii", conditions={"iv.iii": {"args": {"v": "vF"}, "extra": "0"}})
+    ds0 = sp.Rational(back.condition_rhs("iv.iii", interp).xreplace({SYM["vF"]: 0}).xreplace(PAPER.subs("iv")))
+    start = {SYM["v"]: 0, SYM["vL"]: 0, SYM["gap"]: ds0, LP.u: PAPER.iv.a_max * PAPER.h, LP.w: 0}
+    for proto, negative in ((back, True), (SAFE, False)):
+        c = LP.yielded_to_start(proto, interp).substituted(PAPER.subs("iv"))
+        held = [sp.Rational(b.expr.xreplace(start)) for b in c.constraints]
+        (m,) = [sp.Rational(e.xreplace(start)) for e in c.margins.values()]
+        if negative:
+            assert all(x >= 0 for x in held) and m < 0
+        else:
+            assert min(held) < 0  # lmk-safe's condition (iii) (one slot of acceleration) excludes the point
+
+
+def _overtaken_with_the_light_on() -> Scenario:
+    """The multi-lane hunter's counterexample on lmk-safe without item 10 (ml-fig5, seed 0; the report's
+    counterexamples-multi-lane/lmk-safe/mpc-infeasible/84c3badeee47.json, IV 0's request after the run dropped):
+    HV 2 in lane 0, behind IV 1 of lane 1, switches its light on at slot 42 (nobody behind it in lane 1: item 6's
+    gate holds), accelerates past IV 1 and is in IV 1's C^Yield below d_s."""
+    vehicles = (VehicleSpec("iv", F(154387, 5000), F(0), 1), VehicleSpec("iv", F(1221, 50), F(0), 1),
+                VehicleSpec("hv", F(109887, 5000), F(0), 0, 1, 42), VehicleSpec("hv", F(0), F(0), 0),
+                VehicleSpec("iv", F(136137, 5000), F(0), -1, 0, 93), VehicleSpec("hv", F(25226999, 1000000), F(0), -1))
+    return Scenario("overtaken-with-the-light-on", vehicles, 112, leader={-1: (Segment(F(-8), 112),)},
+                    hv_actions={2: (Segment(F(4), 112),), 5: (Segment(F(4), 112),)}, iv_choice="min-feasible")
+
+
+@pytest.mark.slow  # ~12 CPU s: two exact multi-lane runs of 112 slots
+def test_item10_the_yield_gap_changes_the_simulator() -> None:
+    """Item 10, simulator (exact): without the gate IV 1 yields to HV 2 below d_s and MPC (5) with the yield row is
+    infeasible at step 111 (margin -1.913 m, as the report); with it IV 1 keeps following IV 0 and nothing fails."""
+    ungapped = run(_overtaken_with_the_light_on(), without("yield-gap", gates=NO_GAP), PAPER, exact=True)
+    assert "multi.iv.yield" in ungapped.meta["rule_keys"][1]
+    first = min(ungapped.violations, key=lambda v: v.step)
+    assert ("mpc-infeasible", 111, 1, F(-1913, 1000)) == (first.property, first.step, first.vehicle, first.margin)
+    gapped = run(_overtaken_with_the_light_on(), SAFE, PAPER, exact=True)
+    assert "multi.iv.yield" not in gapped.meta["rule_keys"][1]
+    assert not gapped.violations
+
+
+@pytest.mark.slow
+def test_item10_the_yield_gap_keeps_prove() -> None:
+    """Item 10, prove: the new parts (the vehicle starting its lane change is yielded to) are proved on lmk-safe."""
+    reading = "ds.dmin=with-dmin,lane.a=hv"
+    assert {"proved"} == verdicts(SAFE, "lanechange.yield-entry", reading)
+    assert {"proved"} == verdicts(SAFE, "lanechange.hv-change", "ds.dmin=with-dmin")
