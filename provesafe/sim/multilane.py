@@ -21,7 +21,8 @@ vehicle as rigorous ball enclosures, see ``run_multilane``):
 3. **IVs in free/wait** follow per the multi-lane following protocol: c^j2 is the nearest leader in the
    current lane, or (C^Yield non-empty) the nearest of those and C^Yield, with the row chosen by
    ``Protocol.rule_key('multi', ...)`` (multi.iv.leader-iv / leader-hv / yield; yielding per
-   ``claims.lane_change.yielding``: ``Protocol.yield_to``), under MPC (5) (the single
+   ``claims.lane_change.yielding``: ``Protocol.yield_to``; C^Yield restricted by ``lane_change.yields_at``:
+   ``Protocol.yield_gap``, only the vehicles at gap >= the yield row), under MPC (5) (the single
    lane machinery: ``engine._decide_ivs`` with the fast batched solver or the cvxpy reference). Another
    lane's vehicle is an "imaginary vehicle": its x and its speed along x.
 4. **IVs in processing** move under the convex part of MPC (15): the speed lies in the intersection of
