@@ -21,7 +21,8 @@ vehicle as rigorous ball enclosures, see ``run_multilane``):
 3. **IVs in free/wait** follow per the multi-lane following protocol: c^j2 is the nearest leader in the
    current lane, or (C^Yield non-empty) the nearest of those and C^Yield, with the row chosen by
    ``Protocol.rule_key('multi', ...)`` (multi.iv.leader-iv / leader-hv / yield; yielding per
-   ``claims.lane_change.yielding``: ``Protocol.yield_to``), under MPC (5) (the single
+   ``claims.lane_change.yielding``: ``Protocol.yield_to``; C^Yield restricted by ``lane_change.yields_at``:
+   ``Protocol.yield_gap``, only the vehicles at gap >= the yield row), under MPC (5) (the single
    lane machinery: ``engine._decide_ivs`` with the fast batched solver or the cvxpy reference). Another
    lane's vehicle is an "imaginary vehicle": its x and its speed along x.
 4. **IVs in processing** move under the convex part of MPC (15): the speed lies in the intersection of
@@ -301,7 +302,7 @@ class _Run:
             if self.fsm[i] == "processing":
                 self.decide_processing(step, i, u, status, drow, mrow)
                 continue
-            yld = sorted(safety_sets(sview, i).yield_)
+            yld = [c for c in sorted(safety_sets(sview, i).yield_) if self.yielded_to(i, c)]
             cand = same + [c for c in yld if c not in same]
             if not cand:
                 a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
@@ -327,6 +328,18 @@ class _Run:
                         self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, self.num,
                         self.reference)
         return u
+
+    def yielded_to(self, i: int, c: int) -> bool:
+        """Whether IV *i* yields to vehicle *c* of its C^Yield (``lane_change.yields_at``: with the gate
+        ``Protocol.yield_gap`` only while the gap is at least the yield row ``multi.iv.yield`` at their speeds)."""
+        if not lane_change.yield_gap_gated(self.protocol):
+            return True
+        behind = [k for k in range(self.n) if k != i and self.beta[k] == self.beta[i] and self.x[k] < self.x[i]]
+        kb = max(behind, key=lambda k: (self.x[k], -k)) if behind else None
+        key = self.protocol.rule_key("multi", "iv", self.cls[c], None if kb is None else self.cls[kb], self.interp,
+                                     yielding=True)
+        self.model(key)
+        return lane_change.yields_at(self.protocol, self.x[c] - self.x[i] - self.dists[key](self.vx[i], self.vx[c]))
 
     def decide_hv(self, step: int, i: int, same: list[int], lo: float, hi: float, u: list[Any], drow: list[float],
                   mrow: list[float]) -> None:
