@@ -60,13 +60,18 @@ def _clip_segments(segs: tuple[Segment, ...], steps: int) -> tuple[Segment, ...]
 def truncated(case: Case, ev: Evaluation, prop: str) -> Case:
     """The case cut just after the first (float) violation of *prop*: the run up to that step is the
     same (the simulator is deterministic and causal), so the exact replay is shorter and the file
-    smaller; segments are clipped to the new length."""
+    smaller; segments are clipped to the new length, and a lane-change request after the cut is dropped."""
     step = ev.first_step.get(prop)
     sc = case.scenario
     if step is None or step + 1 >= sc.steps:
         return case
     steps = step + 1
-    new = replace(sc, steps=steps, leader={k: _clip_segments(v, steps) for k, v in sc.leader.items()},
+    # a lane-change request after the cut never happens in the shorter run: it is dropped with its target lane
+    # (a target lane without a request would be a request at slot 0), so the file stays within its run
+    vehicles = tuple(replace(v, target_lane=None, request_at=None)
+                     if v.request_at is not None and v.request_at > steps else v for v in sc.vehicles)
+    new = replace(sc, steps=steps, vehicles=vehicles,
+                  leader={k: _clip_segments(v, steps) for k, v in sc.leader.items()},
                   hv_actions={k: _clip_segments(v, steps) for k, v in sc.hv_actions.items()})
     return replace(case, scenario=new)
 
