@@ -49,7 +49,7 @@ def test_dask_local_cluster_gives_the_local_result():
     kw: dict[str, Any] = {"claims": ["prediction-sound"], "rule_keys": ["single.iv.follower-iv"], "cells": 4,
                           "depth": 2, "crosscheck": False}
     local = certify(protocol, params, Interpretation(), **kw)
-    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster, \
             Client(cluster) as client, executor(scheduler=client) as mapper:
         remote = certify(protocol, params, Interpretation(), mapper=mapper, **kw)
     assert [(r.id, r.verdict, r.evidence["cells"]) for r in local.results] == \

@@ -24,7 +24,7 @@ def test_scheduler_address_gives_the_local_verdicts(capsys: pytest.CaptureFixtur
 
     assert 0 == main(ARGS)
     local = _verdicts(capsys.readouterr().out)
-    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         assert 0 == main([*ARGS, "--scheduler", cluster.scheduler_address])
         ran = cluster.scheduler.transition_counter  # tasks went through this scheduler
     assert ran > 0

@@ -40,7 +40,7 @@ def test_a_local_cluster_gives_the_local_search(capsys, tmp_path):
     from dask.distributed import LocalCluster
 
     code, local, _ = _hunt(capsys, tmp_path / "local", args=QUICK)
-    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         dcode, dask, _ = _hunt(capsys, tmp_path / "dask", "--scheduler", cluster.scheduler_address, args=QUICK)
         ran = cluster.scheduler.transition_counter
     assert ran > 0 and code == dcode == 0
@@ -52,7 +52,7 @@ def test_a_local_cluster_gives_the_local_hunt_and_files(capsys, tmp_path):
     from dask.distributed import LocalCluster
 
     code, local, local_files = _hunt(capsys, tmp_path / "local")
-    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         dcode, dask, dask_files = _hunt(capsys, tmp_path / "dask", "--scheduler", cluster.scheduler_address)
         ran = cluster.scheduler.transition_counter
     assert ran > 0

@@ -28,7 +28,7 @@ def test_a_local_cluster_gives_the_local_grid_report(capsys, tmp_path):
 
     grid = grid_file(tmp_path)
     assert main([*ARGS, "--grid", grid, "--out", str(tmp_path / "local")]) == 1
-    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         assert main([*ARGS, "--grid", grid, "--out", str(tmp_path / "dask"), "--scheduler",
                      cluster.scheduler_address]) == 1
         ran = cluster.scheduler.transition_counter
