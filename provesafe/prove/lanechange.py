@@ -279,15 +279,10 @@ def _yields(protocol: Protocol, interp: Interpretation, params: Params, v: Fract
 def _yielded_to_start_part(protocol: Protocol, params: Params, interp: Interpretation) -> Any:
     """Under ``Protocol.yield_gap``: the IV starting its lane change is yielded to at t+h (``LP.yielded_to_start``),
     replayed exactly over the slot as in ``_entry_start_replay``."""
-    cond = _condition_holds(protocol, interp, params, "iv.iii")
-    a_lane = _a(params, LC.lane_a_name(interp))
+    start = _start_slot(protocol, interp, params)
 
     def run(pt: dict[str, Fraction]) -> R.ReplayResult:
-        v, vl, g, uu, ww = pt["v"], pt["vL"], pt["gap"], pt["u"], pt["w"]
-        ok, cm = cond(g, **_slots(protocol, "iv.iii", v=v, vF=v, vL=vl))
-        ok = ok and g > 0 and _within(uu, *_straight(v, params.a_i, params)) and \
-            _within(ww, *_straight(vl, a_lane, params))
-        g1 = step_1d(g, ww, params.h) - step_1d(Fraction(0), uu, params.h)
+        ok, cm, uu, ww, g1 = start(pt)
         _, m = _yields(protocol, interp, params, uu, ww, g1)
         return R.ReplayResult(ok and m < 0, m, f"slot [t, t+h): u={fstr(uu)}, w={fstr(ww)}; at t+h gap={fstr(g1)}, "
                               f"gap - yield row = {fstr(m)}; condition (iii) at t: gap - rhs = {fstr(cm)}",
@@ -296,16 +291,27 @@ def _yielded_to_start_part(protocol: Protocol, params: Params, interp: Interpret
                  "(Protocol.yield_gap)", LP.yielded_to_start(protocol, interp), "all", run, params)
 
 
-def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Params) -> Replay:
+def _start_slot(protocol: Protocol, interp: Interpretation,
+                params: Params) -> Callable[[dict[str, Fraction]], tuple[bool, Fraction, Fraction, Fraction, Fraction]]:
+    """The slot in which an IV starts its lane change in front of the IV behind, replayed exactly: (condition
+    (iii) at t holds, the gap is > 0 and both straight moves are admissible; its margin; u; w; the gap at t+h)."""
     cond = _condition_holds(protocol, interp, params, "iv.iii")
     a_lane = _a(params, LC.lane_a_name(interp))
 
-    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+    def start(pt: dict[str, Fraction]) -> tuple[bool, Fraction, Fraction, Fraction, Fraction]:
         v, vl, g, uu, ww = pt["v"], pt["vL"], pt["gap"], pt["u"], pt["w"]
         ok, cm = cond(g, **_slots(protocol, "iv.iii", v=v, vF=v, vL=vl))
         ok = ok and g > 0 and _within(uu, *_straight(v, params.a_i, params)) and \
             _within(ww, *_straight(vl, a_lane, params))
-        g1 = step_1d(g, ww, params.h) - step_1d(Fraction(0), uu, params.h)
+        return ok, cm, uu, ww, step_1d(g, ww, params.h) - step_1d(Fraction(0), uu, params.h)
+    return start
+
+
+def _entry_start_replay(protocol: Protocol, interp: Interpretation, params: Params) -> Replay:
+    start = _start_slot(protocol, interp, params)
+
+    def run(pt: dict[str, Fraction]) -> R.ReplayResult:
+        ok, cm, uu, ww, g1 = start(pt)
         yok, _ = _yields(protocol, interp, params, uu, ww, g1)  # Protocol.yield_gap: yielded to at t+h only then
         res = R.horizon(protocol, interp, params, LP.YIELD_ROW, uu, ww, g1)
         res.admissible = ok = ok and yok
