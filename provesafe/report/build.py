@@ -217,17 +217,6 @@ def _build(protocol: Protocol, params: Params, out: Path, interpretation: Interp
 REPAIRED: dict[str, tuple[str, ...]] = {"lmk": ("lmk-safe", "lmk-repaired")}
 """The shipped variants built as repairs of a protocol, most complete first (each with a committed report)."""
 
-WHAT_CHANGES = {
-    "lmk-repaired": "a candidate minimal strengthening built from these findings: D0_s and D1_s with floors "
-                    "d_min - a h^2/2, the sign of D1_s's (a_h - a_i) term flipped, and the leader predicted with "
-                    "a^i_min",
-    "lmk-safe": "lmk-repaired plus every further change the engines needed (its file's header motivates each one "
-                "by the obligation that needed it): among them one h^2 constant in every distance, d_s with d_min "
-                "and a^h_min, an HV's turn light gated by the HV rule's (ii), and IVs yielding only to their "
-                "nearest leader",
-}
-
-
 def _repair_path(repaired: str, params: Params) -> Path:
     return Path("reports") / f"{repaired}-{params.name}" / "verdicts.json"
 
@@ -259,10 +248,12 @@ def _repairs(protocol: Protocol, params: Params, rows: list[Row]) -> list[str]:
     """For a protocol with shipped repaired variants: which refuted obligations their committed reports decide."""
     refuted = sorted({r.id for r in rows if r.verdict == "refuted" and r.engine == "prove"})
     docs = {d["id"]: d for d in repaired_documents(protocol, params)}
+    from ..catalog import get_protocol
+
     lines = []
     for repaired in REPAIRED.get(protocol.id, ()):
-        lines.append(f"The shipped variant `{repaired}` (provesafe/data/variants/{repaired}.toml) is "
-                     f"{WHAT_CHANGES.get(repaired, 'a repair of this protocol')}.")
+        lines.append(f"The shipped variant `{repaired}` (provesafe/data/variants/{repaired}.toml, built from these "
+                     f"findings; its header motivates each change): {get_protocol(repaired).description}.")
         path = _repair_path(repaired, params)
         if not refuted:
             continue
