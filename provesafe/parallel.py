@@ -67,6 +67,39 @@ def _dask(scheduler: Any) -> Iterator[Mapper]:
             client.close()
 
 
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold back SIGINT and SIGTERM while the block runs (in the main thread): one that arrives meanwhile is
+    recorded and re-raised, to the handler that was in place, as the block ends; a second one exits at once.
+
+    Wrap the spawning of worker processes in it. A handler that raises (KeyboardInterrupt, or the report's
+    ``Interrupted``) in the middle of writing a spawned worker's start-up data cuts that pickle, and the worker
+    dies printing a traceback to the user's terminal. (Not the signal mask: the multiprocessing resource
+    tracker unblocks SIGINT and SIGTERM when it starts.)"""
+    import os
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def hold(signum: int, frame: Any) -> None:
+        if pending:
+            os._exit(128 + signum)
+        pending.append(signum)
+
+    old = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if pending:
+        signal.raise_signal(pending[0])  # the previous handler runs now (it may raise)
+
+
 def _call_indexed(job: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
     fn, i, item = job
     return i, fn(item)
@@ -92,15 +125,19 @@ def as_completed(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | 
         return
     import multiprocessing as mp
 
-    pool = mp.get_context("spawn").Pool(processes=min(workers, len(items)), initializer=_ignore_sigint)
+    pool = None
     try:
+        with signals_deferred():
+            pool = mp.get_context("spawn").Pool(processes=min(workers, len(items)), initializer=_ignore_sigint)
         yield from pool.imap_unordered(_call_indexed, [(fn, i, x) for i, x in enumerate(items)])
         pool.close()
     except BaseException:
-        pool.terminate()
+        if pool is not None:
+            pool.terminate()
         raise
     finally:
-        pool.join()
+        if pool is not None:
+            pool.join()
 
 
 def _dask_completed(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: Any) -> Iterator[tuple[int, Any]]:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .. import parallel
 from ..errors import UsageError
 from ..interpretations import Interpretation
 from ..params import Params
@@ -307,9 +308,11 @@ def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | Non
     order = sorted(names, key=lambda n: 0 if n == "prove" else 1)
     ctx = multiprocessing.get_context("spawn")
     with interruptible():
-        pool = ctx.Pool(processes=max(1, min(settings.workers, len(order) or 1)), maxtasksperchild=1,
-                        initializer=_worker_init, initargs=(os.getpid(),))
+        pool = None
         try:
+            with parallel.signals_deferred():  # a signal now would cut a worker's start-up pickle
+                pool = ctx.Pool(processes=max(1, min(settings.workers, len(order) or 1)), maxtasksperchild=1,
+                                initializer=_worker_init, initargs=(os.getpid(),))
             pending = {n: pool.apply_async(_timed_stage, (n, protocol, params, interp, settings, root))
                        for n in order}
             while pending:
@@ -325,10 +328,12 @@ def _run_stages(protocol: Protocol, params: Params, interp: Interpretation | Non
                         bar.finish(name, done[name][1])
             pool.close()
         except BaseException:
-            pool.terminate()  # stop the workers now; never wait for a running stage
+            if pool is not None:
+                pool.terminate()  # stop the workers now; never wait for a running stage
             raise
         finally:
-            pool.join()
+            if pool is not None:
+                pool.join()
             if bar:
                 bar.close()
     return {n: done[n] for n in names}

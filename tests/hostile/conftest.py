@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-from importlib import resources
 from dataclasses import dataclass
 from fractions import Fraction
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from provesafe.cli import main
+
 
 def _shipped_paper_params() -> str:
     """The shipped paper.toml without comments and blank lines, so that tests can edit one ``key = value`` line

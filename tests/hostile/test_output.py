@@ -270,6 +270,38 @@ def test_an_audit_appears_complete_or_not_at_all(tmp_path, monkeypatch):
     assert [] == [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+DEFERRED_SIGTERM = """
+import multiprocessing, os, signal, sys
+from provesafe.parallel import signals_deferred
+from provesafe.report.build import Interrupted, interruptible
+if __name__ == "__main__":
+    with interruptible():
+        pool = None
+        try:
+            with signals_deferred():
+                os.kill(os.getpid(), signal.SIGTERM)  # arrives while the worker is being spawned
+                pool = multiprocessing.get_context("spawn").Pool(1)
+                print("spawned", flush=True)
+        except Interrupted as exc:
+            print("interrupted after the block" if pool is not None else "interrupted inside", exc.signum, flush=True)
+            pool.terminate()
+            pool.join()
+            sys.exit(3)
+    sys.exit(0)
+"""
+
+
+def test_a_signal_while_workers_spawn_is_held_until_they_have_started(tmp_path):
+    """The early-SIGTERM path without timing luck: a SIGTERM sent while a worker is spawned is handled when the
+    spawn is done, so the worker never reads a cut start-up pickle (a traceback in the user's terminal)."""
+    script = tmp_path / "deferred.py"
+    script.write_text(DEFERRED_SIGTERM)
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert 3 == proc.returncode, proc.stderr
+    assert ["spawned", f"interrupted after the block {int(signal.SIGTERM)}"] == proc.stdout.split("\n")[:2]
+    assert "Traceback" not in proc.stderr
+
+
 def test_sigterm_takes_the_interrupt_path(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", SECOND_SIGINT], stdout=subprocess.PIPE, text=True,
                             start_new_session=True)
