@@ -117,10 +117,11 @@ def _task(job: tuple[Protocol, Params, Any, dict[str, Any]]) -> dict[str, Any]:
     return _finish(res, protocol)
 
 
-def _finish(res: EngineResult, protocol: Protocol) -> dict[str, Any]:
+def _finish(res: EngineResult, protocol: Protocol, *, with_certificate: bool = True) -> dict[str, Any]:
+    """The result document and (unless not asked for: nothing will be written) the certificate."""
     from .certificate import certificate
 
-    cert = certificate(res, protocol.origin)
+    cert = certificate(res, protocol.origin) if with_certificate else None
     res.meta.pop("_outcomes", None)
     return {"result": res.to_dict(), "certificate": cert}
 
@@ -243,8 +244,9 @@ def run(args: argparse.Namespace) -> int:
                 job[3]["mapper"] = mapper if (workers > 1 or args.scheduler) else None
                 try:
                     with problem_progress() as show:
-                        o = _finish(certify(job[0], job[1], job[2], keep_cells=True, progress=show, **job[3]),
-                                    job[0])
+                        o = _finish(certify(job[0], job[1], job[2], keep_cells=out is not None, progress=show,
+                                            **job[3]),
+                                    job[0], with_certificate=out is not None)
                 except CertifyInterrupted as exc:  # partial results on stdout, nothing written, exit 130
                     d = exc.partial.to_dict()
                     emit(common.fmt, d, "INTERRUPTED: partial results (problems not reached are unknown; nothing "

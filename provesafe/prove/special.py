@@ -247,7 +247,7 @@ def _recursive_search(protocol: Protocol, params: Params, interp: Interpretation
 def _evaluator(exprs: list[sp.Expr], names: list[str]) -> Any:
     """Exact values of all *exprs* at a point (one shared program; ``exact_function`` where it does not apply)."""
     from ..compile import exact_function
-    from .exacteval import Batch
+    from ..exacteval import Batch
 
     batch = Batch.compile(exprs, names)
     if batch is not None:

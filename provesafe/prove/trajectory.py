@@ -115,7 +115,7 @@ class Horizon:
 
         from ..protocol import K
         from ..vocabulary import SYM
-        from .exacteval import Batch
+        from ..exacteval import Batch
 
         u0, gap = sp.Symbol("u0"), SYM["gap"]
         vc = self.params.vehicle(self.cls)

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2] / "provesafe"
 # prove, certify and sim are side by side (none imports another); hunt searches through the simulator.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("model", ("_version", "errors", "vocabulary", "ball", "parallel", "interpretations", "dims", "expr", "compile",
-               "kinematics", "params", "verdict", "distances", "protocol", "protocols", "variant", "catalog",
+               "exacteval", "kinematics", "params", "verdict", "distances", "protocol", "protocols", "variant", "catalog",
                "claims", "setting", "safeio", "domain", "buildcache", "symfast")),
     ("mpc", ("mpc",)),
     ("engines", ("prove", "certify", "sim")),
