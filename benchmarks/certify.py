@@ -20,7 +20,9 @@ Usage: PYTHONPATH=. python benchmarks/certify.py [--cells-per-axis 512 1024] [--
 (every claim, 32 cells, depth 8, cross-check, the default total budget), timed end to end in a fresh
 interpreter (wall and CPU seconds, the load average before and after), beside the baseline in the same run:
 the same command with ``--total-budget 0`` (no budget: what the command did before), stopped after
-``--baseline-cap`` seconds (default 300) if it has not finished. Writes benchmarks/results/certify_defaults.json.
+``--baseline-cap`` seconds (default 300) if it has not finished; with ``--baseline TREE``, also the default
+command in another checkout (e.g. ``git worktree add --detach ../base REV``). Writes
+benchmarks/results/certify_defaults.json.
 
 ``--repaired [--baseline TREE]`` (issue 13 item 5): ``provesafe certify`` on lmk-repaired's braking-feasible and
 recursive-feasibility problems of the follower-iv / follower-hv rows at the report's budget (24 cells, depth 4,
@@ -173,13 +175,17 @@ def repaired(baseline: Path | None) -> None:
     write_json_atomic(Path(__file__).parent / "results" / "certify_repaired.json", out)
 
 
-def defaults(cap: float) -> None:
+def defaults(cap: float, base: Path | None = None) -> None:
     """The ``--defaults`` benchmark (see the module docstring)."""
     out: dict[str, Any] = {"benchmark": "certify-defaults", "date": datetime.datetime.now(datetime.UTC).isoformat(
         timespec="minutes"), "machine": platform.platform(), "cores": os.cpu_count(), "target_s": 120,
         "load_before": os.getloadavg()}
     out["provesafe certify (defaults)"] = _command([], None)
     print("provesafe certify (defaults):", out["provesafe certify (defaults)"])
+    if base is not None:
+        key = f"baseline tree {base}: provesafe certify (defaults)"
+        out[key] = _command([], cap, base.resolve())
+        print(key + ":", out[key])
     out["baseline: --total-budget 0"] = _command(["--total-budget", "0"], cap)
     print("baseline --total-budget 0:", out["baseline: --total-budget 0"])
     out["load_after"] = os.getloadavg()
@@ -195,7 +201,8 @@ def main() -> None:
         return
     if "--defaults" in sys.argv:
         cap = float(sys.argv[sys.argv.index("--baseline-cap") + 1]) if "--baseline-cap" in sys.argv else 300.0
-        defaults(cap)
+        base = Path(sys.argv[sys.argv.index("--baseline") + 1]) if "--baseline" in sys.argv else None
+        defaults(cap, base)
         return
     ap = argparse.ArgumentParser()
     ap.add_argument("--cells-per-axis", type=int, nargs="+", default=[512, 1024])

@@ -21,7 +21,7 @@ from ..params import Params, fstr
 from ..protocol import Protocol
 from ..symfast import fast_minmax
 from ..verdict import EngineResult, ObligationResult, Verdict
-from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, decide
+from .cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, VACUOUS, Cell, decide
 from .crosscheck import crosscheck_outcome
 from .margins import NotReducible, Problem, enumerate_problems
 from .outcome import Outcome
@@ -63,10 +63,7 @@ def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEP
     d = decide(problem, root_counts(problem, cells), depth, refine=refine, deadline=deadline, progress=progress)
     close_unknown(problem, d.cells)  # no unknown cell hides a counterexample at a corner or its centre
     counts = {s: 0 for s in (CERTIFIED, REFUTED, UNKNOWN, VACUOUS)}
-    volume = {s: Fraction(0) for s in counts}
-    for c in d.cells:
-        counts[c.status] += 1
-        volume[c.status] += c.volume()
+    volume = _volumes(d.cells, counts)
     total = sum(volume.values()) or Fraction(1)
     fractions = {k: v / total for k, v in volume.items()}
     cexs: list[dict[str, Any]] = []
@@ -97,6 +94,30 @@ def solve(problem: Problem, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEP
                      "on a curve where the margin is ~0); they are unknown")
     return Outcome(problem, d.cells, counts, fractions, cexs, worst, time.perf_counter() - t0, notes,
                    edges=d.edges)
+
+
+def _volumes(cells: Sequence[Cell], counts: dict[str, int]) -> dict[str, Fraction]:
+    """The exact volume of the cells of each status (and their number, into *counts*): the sum of
+    ``Cell.volume`` per status, computed in python-flint rationals (a run has up to a million cells; each
+    distinct bound is converted once)."""
+    from flint import fmpq
+
+    conv: dict[Fraction, Any] = {}
+
+    def q(x: Fraction) -> Any:
+        got = conv.get(x)
+        if got is None:
+            got = conv[x] = fmpq(x.numerator, x.denominator)
+        return got
+
+    acc = {s: fmpq(0) for s in counts}
+    for c in cells:
+        counts[c.status] += 1
+        v = fmpq(1)
+        for lo, hi in c.bounds:
+            v *= q(hi) - q(lo)
+        acc[c.status] += v
+    return {s: Fraction(int(v.p), int(v.q)) for s, v in acc.items()}
 
 
 def describe(outcome: Outcome) -> str:
