@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import hashlib
 import json
+import os
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -23,7 +24,7 @@ from ..params import Params
 from ..protocol import Protocol
 from ..verdict import EngineResult, write_json_atomic
 from .margins import CLAIMS, RULE_KEYS
-from .run import DEFAULT_CELLS, DEFAULT_DEPTH, DEFAULT_TOTAL_BUDGET_S, CertifyInterrupted, certify
+from .run import DEFAULT_CELLS, DEFAULT_DEPTH, DEFAULT_TOTAL_BUDGET_S, DEFAULT_WORKERS, CertifyInterrupted, certify
 
 
 def register(subparsers: Any) -> None:
@@ -40,11 +41,13 @@ def register(subparsers: Any) -> None:
                    help="wall-clock seconds per problem; cells not decided by then are unknown (not deterministic)")
     p.add_argument("--total-budget", metavar="SECONDS", default=None,
                    help=f"wall-clock seconds for all problems of a parameter set, shared among the problems still "
-                        f"to do (default {DEFAULT_TOTAL_BUDGET_S:g}, so that the defaults finish in about 2 minutes; "
-                        "0: no total budget, every problem runs to its depth; not deterministic)")
+                        f"to do (each worker process spends about this long; default {DEFAULT_TOTAL_BUDGET_S:g}, so "
+                        "that the defaults finish in under 2 minutes; 0: no total budget, every problem runs to its "
+                        "depth; not deterministic)")
     p.add_argument("--out", metavar="DIR", help="write OUT/<params>.json and OUT/<params>.certificate.json")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--workers", metavar="N", help="local worker processes (default 1)")
+    group.add_argument("--workers", metavar="N", help=f"local worker processes (default {DEFAULT_WORKERS}, at most "
+                       "the machine's cores; 1: in this process)")
     group.add_argument("--scheduler", metavar="ADDR", help="a dask.distributed scheduler address")
     p.add_argument("--resume", action="store_true",
                    help="skip parameter sets whose result in --out was computed with the same params values, "
@@ -197,7 +200,8 @@ def run(args: argparse.Namespace) -> int:
     common = load_common(args)
     cells = positive_int("--cells", args.cells, maximum=4096)
     depth = positive_int("--depth", args.depth, maximum=40) if args.depth != "0" else 0
-    workers = positive_int("--workers", args.workers, maximum=256) if args.workers else 1
+    workers = positive_int("--workers", args.workers, maximum=256) if args.workers else \
+        max(1, min(DEFAULT_WORKERS, os.cpu_count() or 1))
     if (args.resume or args.figures or args.force) and not args.out:
         raise UsageError("needs --out DIR", field="--resume/--figures/--force", hint="e.g. --out results/certify")
     out = writable_dir(args.out, field="--out") if args.out else None
@@ -239,9 +243,10 @@ def run(args: argparse.Namespace) -> int:
             _save(out, jobs[i][1], o, keys[jobs[i][1].name])
             results.append(o["result"])
     else:
-        with executor(workers, args.scheduler) as mapper:
+        with executor(workers if args.scheduler else None, args.scheduler) as mapper:  # local: certify(workers=)
             for job in jobs:
-                job[3]["mapper"] = mapper if (workers > 1 or args.scheduler) else None
+                job[3]["mapper"] = mapper if args.scheduler else None
+                job[3]["workers"] = workers
                 try:
                     with problem_progress() as show:
                         o = _finish(certify(job[0], job[1], job[2], keep_cells=out is not None, progress=show,

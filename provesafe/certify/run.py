@@ -31,13 +31,16 @@ from .screen import close_unknown
 DEFAULT_CELLS = 32
 DEFAULT_DEPTH = 8
 MAX_COUNTEREXAMPLES = 5
-DEFAULT_TOTAL_BUDGET_S = 60.0
+DEFAULT_TOTAL_BUDGET_S = 45.0
 """Wall-clock seconds [s] for deciding all problems of one parameter set when the caller gives no budget per
 problem (``provesafe certify`` without options): chosen so that the paper's parameters with every claim, 32 cells
-and depth 8 finish in under 2 minutes on the project's 2-core machines, the cross-check included
-(docs/benchmarks.md). Problems that finish early leave their share to the ones after them; cells a problem's
-share does not reach are ``unknown`` ("time budget exhausted", not deterministic). ``--total-budget`` changes it,
-0 removes it."""
+and depth 8 finish in under 2 minutes on the project's 2-core machines (two worker processes by default, so about
+twice this in CPU seconds), the cross-check included (docs/benchmarks.md). Problems that finish early leave their
+share to the ones after them; cells a problem's share does not reach are ``unknown`` ("time budget exhausted", not
+deterministic). ``--total-budget`` changes it, 0 removes it."""
+
+DEFAULT_WORKERS = 2
+"""Local worker processes of ``provesafe certify`` without ``--workers`` (at most the machine's cores)."""
 
 CROSSCHECK_SHARE = 0.25
 """With a total budget, the cvxpy/Clarabel cross-check (a second opinion, never a certificate) runs for at most
@@ -207,16 +210,64 @@ def _serial_budgeted(tasks: list[tuple[Problem, int, int, int, float | None]], t
     return out, False
 
 
+def _solve_group(task: tuple[list[tuple[Problem, int, int, int, float | None]], float | None]
+                 ) -> tuple[list[Outcome], bool]:
+    """A group of problems (sharing margins: one claim, rule row and leader) one after another, within the group's
+    budget (``_serial_budgeted``): the symbolic caches built for the first serve the others. (outcomes, interrupted):
+    a group run in the calling process may be interrupted part-way."""
+    tasks, budget = task
+    with fast_minmax():
+        return _serial_budgeted(tasks, budget, None)
+
+
+Task = tuple[Problem, int, int, int, float | None]
+
+
+def _grouped(tasks: list[Task], pieces: int) -> list[list[Task]]:
+    """The tasks in groups of one claim, rule row and leader (they share margins), a group cut into contiguous
+    chunks so that there are at least *pieces* of them (the workers are kept busy), the largest first."""
+    groups: dict[tuple[str, str, str | None], list[Task]] = {}
+    for t in tasks:
+        groups.setdefault((t[0].claim, t[0].rule_key, t[0].leader), []).append(t)
+    size = max(1, -(-len(tasks) // pieces))
+    chunks = [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
+    return sorted(chunks, key=len, reverse=True)  # the largest first: the workers end together
+
+
+def _local_parallel(tasks: list[Task], workers: int, total_s: float | None,
+                    progress: ProblemProgress | None) -> tuple[list[Outcome], bool]:
+    """The problems on *workers* local processes, a chunk of a group per task (``_solve_group``); the total budget
+    is wall clock for the whole run, so each chunk gets its share of ``workers x total_s``. Progress: after each
+    chunk (problems decided of all). On SIGINT the chunks finished so far are kept: (outcomes, interrupted)."""
+    from ..parallel import as_completed
+
+    chunks = _grouped(tasks, 2 * workers)
+    n = len(tasks)
+    jobs = [(g, None if total_s is None else total_s * workers * len(g) / n) for g in chunks]
+    out: list[Outcome] = []
+    try:
+        for _, (outcomes, stopped) in as_completed(_solve_group, jobs, workers):
+            out += outcomes
+            if stopped:
+                return out, True
+            if progress is not None and outcomes:
+                progress(len(out) - 1, n, outcomes[-1].problem.id, sum(len(o.cells) for o in outcomes), 0)
+    except KeyboardInterrupt:
+        return out, True
+    return out, False
+
+
 def certify(protocol: Protocol, params: Params, interpretation: Interpretation | None = None, *,
             claims: Sequence[str] | None = None, cells: int = DEFAULT_CELLS, depth: int = DEFAULT_DEPTH,
             box: Mapping[str, tuple[Fraction, Fraction]] | None = None, rule_keys: Sequence[str] | None = None,
             mapper: Mapper | None = None, crosscheck: bool = True,
             keep_cells: bool = False, budget_s: float | None = None, total_budget_s: float | None = None,
-            progress: ProblemProgress | None = None) -> EngineResult:
+            progress: ProblemProgress | None = None, workers: int = 1) -> EngineResult:
     """Certify the claims for one parameter set (see the module docstring).
 
     cells: root cells per speed axis; depth: adaptive split levels; box: overrides of the box per
-    cell variable (exact rationals); mapper: how problems are farmed out (``parallel``); crosscheck:
+    cell variable (exact rationals); mapper: how problems are farmed out (``parallel``; a Dask client, say);
+    workers: without a mapper, local worker processes (a group of problems sharing margins per task); crosscheck:
     solve MPC (5) with cvxpy/Clarabel at cell representatives (a cross-check, never a certificate).
     budget_s: wall-clock seconds per problem; total_budget_s: wall-clock seconds for all problems (in this
     process: the time left is shared among the problems still to do; with a mapper, whose parallelism is not
@@ -234,7 +285,10 @@ def certify(protocol: Protocol, params: Params, interpretation: Interpretation |
     interrupted = False
     if mapper is None:
         tasks = [(p, cells, depth, 0, budget_s) for p in unique.values()]
-        outcomes_list, interrupted = _serial_budgeted(tasks, total_budget_s, progress)
+        if workers > 1 and len(tasks) > 1:
+            outcomes_list, interrupted = _local_parallel(tasks, workers, total_budget_s, progress)
+        else:
+            outcomes_list, interrupted = _serial_budgeted(tasks, total_budget_s, progress)
     else:
         share = None if total_budget_s is None else total_budget_s / max(1, len(unique))
         per = share if budget_s is None else (budget_s if share is None else min(budget_s, share))
@@ -299,5 +353,5 @@ def _serial(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
     return [fn(x) for x in items]
 
 
-__all__ = ["DEFAULT_CELLS", "DEFAULT_DEPTH", "DEFAULT_TOTAL_BUDGET_S", "CertifyInterrupted", "NotReducible", "Outcome",
-           "certify", "describe", "solve"]
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEPTH", "DEFAULT_TOTAL_BUDGET_S", "DEFAULT_WORKERS", "CertifyInterrupted",
+           "NotReducible", "Outcome", "certify", "describe", "solve"]

@@ -113,9 +113,9 @@ class Horizon:
         (the loop is then used). Speed only: both compute the same exact rationals."""
         import sympy as sp
 
+        from ..exacteval import Batch
         from ..protocol import K
         from ..vocabulary import SYM
-        from ..exacteval import Batch
 
         u0, gap = sp.Symbol("u0"), SYM["gap"]
         vc = self.params.vehicle(self.cls)

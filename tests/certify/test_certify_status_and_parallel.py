@@ -54,3 +54,20 @@ def test_dask_local_cluster_gives_the_local_result():
         remote = certify(protocol, params, Interpretation(), mapper=mapper, **kw)
     assert [(r.id, r.verdict, r.evidence["cells"]) for r in local.results] == \
         [(r.id, r.verdict, r.evidence["cells"]) for r in remote.results]
+
+
+def test_two_local_workers_give_the_serial_result_and_report_progress():
+    """certify(workers=2): groups of problems on two processes decide exactly what one process decides (no time
+    budget: deterministic), and the progress callback hears of every problem."""
+    protocol, params = get_protocol("lmk"), load_params("paper")
+    kw: dict[str, Any] = {"claims": ["prediction-sound", "braking-feasible"],
+                          "rule_keys": ["single.iv.follower-iv", "single.iv.follower-hv"], "cells": 4, "depth": 2,
+                          "crosscheck": False, "box": BOX}
+    serial = certify(protocol, params, Interpretation(), **kw)
+    seen: list[tuple[int, int]] = []
+    parallel = certify(protocol, params, Interpretation(), workers=2, progress=lambda i, n, *_: seen.append((i, n)), **kw)
+    assert len({r.evidence["fingerprint"] for r in serial.results}) > 2  # several problems, several groups
+    assert [(r.id, r.verdict, r.reason, r.evidence["cells"]) for r in serial.results] == \
+        [(r.id, r.verdict, r.reason, r.evidence["cells"]) for r in parallel.results]
+    n = serial.meta["distinct_problems"]
+    assert seen and seen[-1] == (n - 1, n) and all(b == n for _, b in seen)

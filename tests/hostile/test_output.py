@@ -326,3 +326,33 @@ def test_a_second_sigint_exits_at_once(tmp_path):
     proc.wait(timeout=10)
     assert time.monotonic() - t0 < 5
     assert 130 == proc.returncode
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_sigint_to_certify_on_two_workers_prints_partial_results(tmp_path):
+    """``provesafe certify`` (two worker processes by default) interrupted while its workers decide: exit 130, the
+    partial result on stdout, no traceback, the workers gone."""
+    proc = subprocess.Popen([sys.executable, "-m", "provesafe.cli", "certify", "--claim", "braking-feasible",
+                             "--rule", "single.iv.follower-iv", "--total-budget", "0", "--workers", "2",
+                             "--no-crosscheck"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    workers: set[int] = set()
+
+    def started() -> bool:
+        if proc.poll() is not None:
+            return True
+        for c in _children(proc.pid):
+            try:
+                if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text():
+                    workers.add(c)
+            except OSError:
+                continue
+        return len(workers) >= 2
+
+    assert _wait(started, 120) and proc.poll() is None, "certify never started its workers"
+    os.kill(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert 130 == proc.returncode, err
+    assert "Traceback" not in err and "Traceback" not in out
+    assert "INTERRUPTED: partial results" in out
+    assert _wait(lambda: not any(_alive(w) for w in workers), 10), "a certify worker kept computing"

@@ -14,7 +14,7 @@ from .conftest import cli, params_file, snapshot, write
 
 BASE = ["certify", "--claim", "prediction-sound", "--claim", "braking-feasible", "--rule", "single.hv",
         "--interpretation", "model.hv-mpc=mpc",
-        "--cells", "1", "--depth", "1", "--no-crosscheck"]
+        "--cells", "1", "--depth", "1", "--no-crosscheck", "--workers", "1"]  # in this process: tasks are patched
 
 
 class Called(Exception):
@@ -23,7 +23,7 @@ class Called(Exception):
 
 def _forbid(monkeypatch: pytest.MonkeyPatch) -> None:
     """Any certify run of a parameter set (one set or a grid: both end in ``_finish``) raises ``Called``."""
-    def finish(res, protocol):  # type: ignore[no-untyped-def]
+    def finish(res, protocol, **_):  # type: ignore[no-untyped-def]
         raise Called(str((res.params or {}).get("name")))
 
     monkeypatch.setattr(certify_command, "_finish", finish)
