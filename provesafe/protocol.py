@@ -102,6 +102,10 @@ class Protocol:
     vehicle of C^Yield, at any gap. With the gate a vehicle of C^Yield below the yield row is not yielded to (the IV
     keeps its rows to the others); the HV rule's (ii) and condition (iii) are the same inequality at the start of
     a lane change, so a vehicle cannot start merging in front of an IV that does not yield to it."""
+    iv_hv_behind: str | None = None
+    """The multi-lane following protocol for an IV followed by an HV (``[multilane] iv_hv_behind``): ``d1`` -- it
+    keeps D1_s and brakes with a^h_min, as Theorem 2 (ii) asks in a single lane; ``literal`` -- its row depends on
+    its leader only; None (the paper, which does not say): the reading ``multi.iv-hv-behind`` decides."""
     origin: str | None = field(default=None, compare=False)
 
     # -- distances -----------------------------------------------------------------------------
@@ -159,7 +163,7 @@ class Protocol:
             if platoon_with_hv_behind and interp.get("platoon.hv-behind") == "all-a_h":
                 return "single.platoon.hv-behind"
             return "single.iv.follower-iv"
-        if follower == "hv" and interp.get("multi.iv-hv-behind") == "d1":
+        if follower == "hv" and (self.iv_hv_behind or interp.get("multi.iv-hv-behind")) == "d1":
             return "single.iv.follower-hv"
         if yielding:
             return "multi.iv.yield"
@@ -262,6 +266,7 @@ class Protocol:
             **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
             **({"yield_gap": True} if self.yield_gap else {}),
+            **({"iv_hv_behind": self.iv_hv_behind} if self.iv_hv_behind else {}),
         }
 
     def hash(self) -> str:
@@ -293,6 +298,7 @@ class Protocol:
             **({"light_gate": list(self.light_gate)} if self.light_gate else {}),
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
             **({"yield_gap": True} if self.yield_gap else {}),
+            **({"iv_hv_behind": self.iv_hv_behind} if self.iv_hv_behind else {}),
         }
 
 

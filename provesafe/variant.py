@@ -22,7 +22,9 @@ from .protocol import Condition, K, Prediction, Protocol, Rule
 from .protocols import BUILTIN, shipped_variants
 from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
-TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions", "gates")
+TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions", "gates", "multilane")
+IV_HV_BEHIND = ("d1", "literal")
+"""``[multilane] iv_hv_behind``: the multi-lane row of an IV followed by an HV (``Protocol.iv_hv_behind``)."""
 HINT = "See docs/formats.md#variant."
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$")
 YIELD_TO = ("all", "nearest")
@@ -189,9 +191,15 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
     yield_gap = gates.get("iv_yield_gap", base.yield_gap)
     if not isinstance(yield_gap, bool):
         raise _fail("must be true or false", src, "gates.iv_yield_gap", yield_gap)
+    multilane = _table(data.get("multilane", {}), field="multilane", src=src)
+    _keys(multilane, ("iv_hv_behind",), prefix="multilane.", src=src)
+    iv_hv_behind = multilane.get("iv_hv_behind", base.iv_hv_behind)
+    if iv_hv_behind is not None and (not isinstance(iv_hv_behind, str) or iv_hv_behind not in IV_HV_BEHIND):
+        raise _fail(f"must be one of {', '.join(repr(x) for x in IV_HV_BEHIND)} (or left out: the reading "
+                    "multi.iv-hv-behind decides)", src, "multilane.iv_hv_behind", iv_hv_behind)
     proto = Protocol(id=name, title=f"variant {name} of {base_name}", description=desc, distances=distances,
                      rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src,
-                     light_gate=light_gate, yield_to=yield_to, yield_gap=yield_gap)
+                     light_gate=light_gate, yield_to=yield_to, yield_gap=yield_gap, iv_hv_behind=iv_hv_behind)
     for cid in conditions:  # every condition's right-hand side must be a length
         try:
             require_dimension(proto.condition_rhs(cid), LENGTH, field=f"conditions.{cid}", source=src)

@@ -306,7 +306,8 @@ class _Run:
             cand = same + [c for c in yld if c not in same]
             if not cand:
                 a = accel_at(self.sc.leader.get(self.beta[i], ()), step)
-                u[i] = self.vu[i] if a is None else clamp(self.vu[i] + self.num(a) * h, lo, hi)
+                u[i] = self.vu[i] if a is None else clamp(self.vu[i] + self.num(a) * h,
+                                                          self.front_floor(i, lo), hi)
                 status[i] = "front"
                 continue
             j = min(cand, key=lambda c: (self.x[c], c))
@@ -328,6 +329,20 @@ class _Run:
                         self.iv_move, self.solver, status, self.tracker, self.fallback, self.counts, self.num,
                         self.reference)
         return u
+
+    def front_floor(self, i: int, lo: Any) -> Any:
+        """The lowest speed [m/s] front IV *i* may reach in this slot: an IV brakes at most with the ``a`` of the
+        row it keeps (``Protocol.rule_key`` with no leader and the vehicle behind it in its lane; a^h_min when an HV
+        follows it under ``multi.iv-hv-behind=d1`` or ``[multilane] iv_hv_behind = "d1"``, as Theorem 2 (ii) and
+        the single-lane hunter's ``front_brake_limit``), not with its class's a_min; ``model.leader=hardest`` (a
+        front vehicle outside the paper's model) keeps *lo*, the class limit."""
+        if self.interp.get("model.leader") == "hardest":
+            return lo
+        behind = [k for k in range(self.n) if k != i and self.beta[k] == self.beta[i] and self.x[k] < self.x[i]]
+        k = max(behind, key=lambda c: (self.x[c], -c)) if behind else None
+        key = self.protocol.rule_key("multi", "iv", None, None if k is None else self.cls[k], self.interp)
+        a = self.params.a_i if self.protocol.rule(key).a == "a_i" else self.params.a_h
+        return max(lo, self.vu[i] + self.num(a) * self.h)
 
     def yielded_to(self, i: int, c: int) -> bool:
         """Whether IV *i* yields to vehicle *c* of its C^Yield (``lane_change.yields_at``: with the gate

@@ -287,3 +287,54 @@ def test_item10_the_yield_gap_keeps_prove() -> None:
     reading = "ds.dmin=with-dmin,lane.a=hv"
     assert {"proved"} == verdicts(SAFE, "lanechange.yield-entry", reading)
     assert {"proved"} == verdicts(SAFE, "lanechange.hv-change", "ds.dmin=with-dmin")
+
+
+# -- item 11: an IV followed by an HV keeps D1_s in multi-lane traffic too, a protocol field every engine reads ----
+
+def test_iv_hv_behind_is_protocol_data() -> None:
+    """[multilane] iv_hv_behind reaches Protocol.iv_hv_behind, is inherited, is in the hash only when set, takes
+    only 'd1' / 'literal', and picks the row of an IV followed by an HV in multi-lane traffic (rule_key) whatever
+    the reading multi.iv-hv-behind says."""
+    assert SAFE.iv_hv_behind == "d1"
+    assert REPAIRED.iv_hv_behind is None and get_protocol("lmk").iv_hv_behind is None
+    assert "iv_hv_behind" not in REPAIRED.canonical() and SAFE.canonical()["iv_hv_behind"] == "d1"
+    literal = without("d1-behind", multilane={"iv_hv_behind": "literal"})
+    assert literal.hash() != SAFE.hash()
+    for reading in ("multi.iv-hv-behind=literal", "multi.iv-hv-behind=d1"):
+        interp = Interpretation.parse(reading)
+        assert "single.iv.follower-hv" == SAFE.rule_key("multi", "iv", "iv", "hv", interp)
+        assert "multi.iv.leader-iv" == literal.rule_key("multi", "iv", "iv", "hv", interp)
+    assert "multi.iv.leader-iv" == REPAIRED.rule_key("multi", "iv", "iv", "hv",
+                                                     Interpretation.parse("multi.iv-hv-behind=literal"))
+    for bad in ("D1", 1, ["d1"]):
+        with pytest.raises(InvalidVariant) as err:
+            without("d1-behind-bad", multilane={"iv_hv_behind": bad})
+        assert "multilane.iv_hv_behind" == err.value.field
+    with pytest.raises(InvalidVariant) as err:
+        without("d1-behind-key", multilane={"iv_hv_behnd": "d1"})
+    assert "iv_hv_behnd" in str(err.value.field)
+
+
+def _hv_behind_a_braking_front_iv() -> Scenario:
+    """The multi-lane hunter's counterexample on lmk-safe without item 11 (ml-hv-light, seed 0; the report's
+    counterexamples-multi-lane/lmk-safe/invariant/2d1bd3c5532c.json): HV 1 follows front IV 0 of lane 1 at
+    35.53 m, both at 20 m/s, an HV beside IV 0 asks for lane 1; the front of lane 1 brakes with -8 m/s^2."""
+    x0 = F(266503, 7500)
+    vehicles = (VehicleSpec("iv", x0, F(20), 1), VehicleSpec("hv", F(0), F(20), 1),
+                VehicleSpec("hv", x0, F(20), 0, 1, 0))
+    return Scenario("hv-behind-a-braking-front-iv", vehicles, 2,
+                    leader={0: (Segment(F(-6), 2),), 1: (Segment(F(-8), 2),)}, iv_choice="brake")
+
+
+def test_item11_the_front_iv_brakes_with_its_rows_a() -> None:
+    """Item 11, simulator (exact): without it the front IV brakes with a^i_min and the HV behind it ends below its
+    row after one slot (the report's margin, -2/10000 m); with it the IV keeps D1_s's row and brakes with at most
+    a^h_min, and nothing fails."""
+    literal = run(_hv_behind_a_braking_front_iv(), without("d1-behind", multilane={"iv_hv_behind": "literal"}),
+                  PAPER, exact=True)
+    first = min(literal.violations, key=lambda v: v.step)
+    assert ("invariant", 1, 1) == (first.property, first.step, first.vehicle)
+    assert -F(3, 10000) < first.margin < -F(1, 10000)
+    safe = run(_hv_behind_a_braking_front_iv(), SAFE, PAPER, exact=True)
+    assert not safe.violations
+    assert (literal.v[1][0], safe.v[1][0]) == (20 + PAPER.h * PAPER.iv.a_min, 20 + PAPER.h * PAPER.hv.a_min)
