@@ -106,6 +106,12 @@ class Protocol:
     """The multi-lane following protocol for an IV followed by an HV (``[multilane] iv_hv_behind``): ``d1`` -- it
     keeps D1_s and brakes with a^h_min, as Theorem 2 (ii) asks in a single lane; ``literal`` -- its row depends on
     its leader only; None (the paper, which does not say): the reading ``multi.iv-hv-behind`` decides."""
+    hv_target_set: str = "lane"
+    """Which vehicles the HV multi-lane rule counts as in the target lane when it picks c^j1 (nearest ahead) and c^i
+    (nearest behind) (``[multilane] hv_target_set``): ``lane`` (the paper) -- beta_t(c) = alpha_t(c^h), vehicles
+    whose current lane is the target lane; ``lane-or-merging`` -- also a vehicle that is changing into that lane
+    (state wait or processing at t-h with alpha_t(c) = alpha_t(c^h)), as C^Yield counts vehicles changing into an
+    IV's lane. ``claims.lane_change.hv_target_member`` is the one place that decides it."""
     origin: str | None = field(default=None, compare=False)
 
     # -- distances -----------------------------------------------------------------------------
@@ -267,6 +273,7 @@ class Protocol:
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
             **({"yield_gap": True} if self.yield_gap else {}),
             **({"iv_hv_behind": self.iv_hv_behind} if self.iv_hv_behind else {}),
+            **({"hv_target_set": self.hv_target_set} if self.hv_target_set != "lane" else {}),
         }
 
     def hash(self) -> str:
@@ -299,6 +306,7 @@ class Protocol:
             **({"yield_to": self.yield_to} if self.yield_to != "all" else {}),
             **({"yield_gap": True} if self.yield_gap else {}),
             **({"iv_hv_behind": self.iv_hv_behind} if self.iv_hv_behind else {}),
+            **({"hv_target_set": self.hv_target_set} if self.hv_target_set != "lane" else {}),
         }
 
 

@@ -24,6 +24,8 @@ from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
 TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions", "gates", "multilane")
 IV_HV_BEHIND = ("d1", "literal")
+HV_TARGET_SETS = ("lane", "lane-or-merging")
+"""``[multilane] hv_target_set``: which vehicles the HV rule counts in its target lane (``Protocol.hv_target_set``)."""
 """``[multilane] iv_hv_behind``: the multi-lane row of an IV followed by an HV (``Protocol.iv_hv_behind``)."""
 HINT = "See docs/formats.md#variant."
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$")
@@ -192,14 +194,19 @@ def variant_from_mapping(data: Mapping[str, Any], *, src: str, seen: tuple[str, 
     if not isinstance(yield_gap, bool):
         raise _fail("must be true or false", src, "gates.iv_yield_gap", yield_gap)
     multilane = _table(data.get("multilane", {}), field="multilane", src=src)
-    _keys(multilane, ("iv_hv_behind",), prefix="multilane.", src=src)
+    _keys(multilane, ("iv_hv_behind", "hv_target_set"), prefix="multilane.", src=src)
     iv_hv_behind = multilane.get("iv_hv_behind", base.iv_hv_behind)
     if iv_hv_behind is not None and (not isinstance(iv_hv_behind, str) or iv_hv_behind not in IV_HV_BEHIND):
         raise _fail(f"must be one of {', '.join(repr(x) for x in IV_HV_BEHIND)} (or left out: the reading "
                     "multi.iv-hv-behind decides)", src, "multilane.iv_hv_behind", iv_hv_behind)
+    hv_target_set = multilane.get("hv_target_set", base.hv_target_set)
+    if not isinstance(hv_target_set, str) or hv_target_set not in HV_TARGET_SETS:
+        raise _fail(f"must be one of {', '.join(repr(x) for x in HV_TARGET_SETS)}", src, "multilane.hv_target_set",
+                    hv_target_set)
     proto = Protocol(id=name, title=f"variant {name} of {base_name}", description=desc, distances=distances,
                      rules=rules, prediction=prediction, conditions=conditions, extends=base_name, origin=src,
-                     light_gate=light_gate, yield_to=yield_to, yield_gap=yield_gap, iv_hv_behind=iv_hv_behind)
+                     light_gate=light_gate, yield_to=yield_to, yield_gap=yield_gap, iv_hv_behind=iv_hv_behind,
+                     hv_target_set=hv_target_set)
     for cid in conditions:  # every condition's right-hand side must be a length
         try:
             require_dimension(proto.condition_rhs(cid), LENGTH, field=f"conditions.{cid}", source=src)

@@ -109,6 +109,17 @@ def yield_gap_gated(protocol: Protocol) -> bool:
     return protocol.yield_gap
 
 
+def hv_target_member(protocol: Protocol, target: int, lane: int, alpha: int, state: str) -> bool:
+    """Whether a vehicle in lane *lane* (beta_t(c)) with target lane *alpha* (alpha_t(c)) and FSM state *state*
+    (s(t-h)) is counted in the target lane *target* of an HV's multi-lane rule (its c^j1 and c^i; Section III.A,
+    rule for HVs): the paper (``Protocol.hv_target_set == "lane"``) when beta_t(c) = target; with
+    ``lane-or-merging`` also when the vehicle is changing into that lane (wait or processing, alpha_t(c) =
+    target), as C^Yield (eq. (13)) counts vehicles changing into an IV's lane."""
+    if lane == target:
+        return True
+    return protocol.hv_target_set == "lane-or-merging" and state in ("wait", "processing") and alpha == target
+
+
 def yields_at(protocol: Protocol, yield_margin: Any) -> bool:
     """Whether an IV yields to a vehicle of C^Yield whose yield-row margin is *yield_margin* = gap - D(v, vL) [m]
     (row ``multi.iv.yield``, v the IV's speed, vL the other's): always in the paper; with the gate

@@ -232,15 +232,28 @@ class HVNeighbours:
     behind: int | None
 
 
-def hv_neighbours(x: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -> HVNeighbours:
-    """``HVNeighbours`` of HV *h* with target lane *alpha_h* (ties by index)."""
+def hv_neighbours(x: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int,
+                  in_target: Sequence[bool] | None = None) -> HVNeighbours:
+    """``HVNeighbours`` of HV *h* with target lane *alpha_h* (ties by index). *in_target*: per vehicle, whether it
+    counts in the target lane (``hv_in_target``); None: its current lane is the target lane (the paper)."""
     n = len(x)
+    tgt = [beta[c] == alpha_h for c in range(n)] if in_target is None else list(in_target)
     same = [c for c in range(n) if c != h and beta[c] == beta[h] and x[c] > x[h]]
-    ahead = [c for c in range(n) if c != h and beta[c] == alpha_h and x[c] >= x[h]]
-    behind = [c for c in range(n) if c != h and beta[c] == alpha_h and x[c] <= x[h]]
+    ahead = [c for c in range(n) if c != h and tgt[c] and x[c] >= x[h]]
+    behind = [c for c in range(n) if c != h and tgt[c] and x[c] <= x[h]]
     return HVNeighbours(min(same, key=lambda c: (x[c], c)) if same else None,
                         min(ahead, key=lambda c: (x[c], c)) if ahead else None,
                         max(behind, key=lambda c: (x[c], -c)) if behind else None)
+
+
+def hv_in_target(protocol: Protocol, beta: Sequence[int], alpha: Sequence[int] | None,
+                 states: Sequence[str] | None, target: int) -> list[bool]:
+    """Per vehicle, whether the HV rule counts it in lane *target* (``lane_change.hv_target_member``: the
+    protocol's ``hv_target_set``); *alpha* / *states*: targets and FSM states s(t-h) (None: nobody is changing)."""
+    return [lane_change.hv_target_member(protocol, target, int(beta[c]),
+                                         int(beta[c] if alpha is None else alpha[c]),
+                                         "free" if states is None else str(states[c]))
+            for c in range(len(beta))]
 
 
 def _hv_others(role: lane_change.GapRole, nb: HVNeighbours) -> list[int]:
@@ -251,12 +264,13 @@ def _hv_others(role: lane_change.GapRole, nb: HVNeighbours) -> list[int]:
 
 
 def hv_conditions(protocol: Protocol, interp: Interpretation | None, params: Params, x: Sequence[Any],
-                  v: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int) -> list[ConditionResult]:
+                  v: Sequence[Any], beta: Sequence[int], alpha_h: int, h: int, *,
+                  alpha: Sequence[int] | None = None, states: Sequence[str] | None = None) -> list[ConditionResult]:
     """The HV rule's lane-change conditions (i)-(ii) for HV *h* with target lane *alpha_h*: the conditions gating an
     HV's wait -> processing (``claims.lane_change``), c^j1 / c^i by ``hv_neighbours``; vacuous when that vehicle
-    does not exist."""
+    does not exist. *alpha* / *states*: the others' target lanes and states s(t-h), for ``hv_in_target``."""
     interp = interp or Interpretation()
-    nb = hv_neighbours(x, beta, alpha_h, h)
+    nb = hv_neighbours(x, beta, alpha_h, h, hv_in_target(protocol, beta, alpha, states, alpha_h))
     X = [real(z) for z in x]
     V = [real(s) for s in v]
     return [_evaluate(check, X, V, h, _hv_others(check.check.role, nb), None)
@@ -359,7 +373,8 @@ def _check_start(trace: Any, protocol: Protocol, params: Params, interp: Interpr
     seen = [lane_change.seen_state(specs[k].cls, prev[k]) for k in range(n)]
     setting = Setting.of(protocol, params, interp)
     if specs[i].cls == "hv":
-        hv_margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i)
+        hv_margins = _audit_hv(protocol, interp, params, X, V, beta, alpha[i], i,
+                               hv_in_target(protocol, beta, alpha, prev, alpha[i]))
         return _start(t, i, "hv", beta[i], alpha[i], hv_margins, _checks(setting, "hv"), None)
     own = {beta[i], alpha[i]}
     isiv = [s.cls == "iv" for s in specs]
@@ -392,12 +407,13 @@ def _start(t: int, i: int, cls: str, src: int, dst: int, margins: dict[str, Any]
 
 
 def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: list[Any], V: list[Any],
-              beta: list[int], target: int, h: int) -> dict[str, Any]:
+              beta: list[int], target: int, h: int, in_target: list[bool]) -> dict[str, Any]:
     """The HV rule's conditions for c^j1 (the nearest vehicle ahead in the target lane) and c^i (the nearest one
     behind it there: argmax of x, as the rule defines it; ties by index as ``hv_neighbours``), recomputed from the
-    positions; the margins from the conditions' claims."""
-    ahead = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] >= X[h]]
-    behind = [c for c in range(len(X)) if c != h and beta[c] == target and X[c] <= X[h]]
+    positions (*in_target*: who counts in the target lane, ``hv_in_target``); the margins from the conditions'
+    claims."""
+    ahead = [c for c in range(len(X)) if c != h and in_target[c] and X[c] >= X[h]]
+    behind = [c for c in range(len(X)) if c != h and in_target[c] and X[c] <= X[h]]
     nb = HVNeighbours(None, min(ahead, key=lambda c: (X[c], c)) if ahead else None,
                       max(behind, key=lambda c: (X[c], -c)) if behind else None)
     return {check.check.id: _evaluate(check, X, V, h, _hv_others(check.check.role, nb), None).margin

@@ -83,6 +83,7 @@ from .lanechange import (
     audit_lane_changes,
     cj_of,
     hv_conditions,
+    hv_in_target,
     hv_neighbours,
     lane_change_conditions,
     lemma2_time,
@@ -242,7 +243,7 @@ class _Run:
             else:
                 lt = None
                 conds = hv_conditions(self.protocol, self.interp, self.params, self.x, self.vx, self.beta,
-                                      self.alpha[i], i)
+                                      self.alpha[i], i, alpha=self.alpha, states=self.fsm_prev)
             if all(c.holds for c in conds):
                 new[i] = "processing"
                 sets = safety_sets(view, i)
@@ -275,7 +276,8 @@ class _Run:
     def light_may_go_on(self, i: int, target: int, gate: tuple[str, ...]) -> bool:
         """Whether HV *i* may switch its light on for lane *target* (Protocol.light_gate): every gating condition
         of the HV rule holds, evaluated as for its wait -> processing (``hv_conditions``)."""
-        conds = hv_conditions(self.protocol, self.interp, self.params, self.x, self.vx, self.beta, target, i)
+        conds = hv_conditions(self.protocol, self.interp, self.params, self.x, self.vx, self.beta, target, i,
+                              alpha=self.alpha, states=self.fsm_prev)
         return all(c.holds for c in conds if c.id in gate)
 
     # -- 2./3./4. speeds -------------------------------------------------------------------------
@@ -361,7 +363,9 @@ class _Run:
         h = self.h
         state = self.fsm[i]
         key = lane_change.HV_ROWS_BY_STATE[state]
-        nb = hv_neighbours(self.x, self.beta, self.alpha[i], i) if state == "processing" else None
+        nb = (hv_neighbours(self.x, self.beta, self.alpha[i], i,
+                            hv_in_target(self.protocol, self.beta, self.alpha, self.fsm_prev, self.alpha[i]))
+              if state == "processing" else None)
         followed: list[int] = []
         for role in lane_change.hv_followed(state):
             j = (min(same, key=lambda c: (self.x[c], c)) if same else None) if role == "j2" else \

@@ -289,23 +289,28 @@ def test_item10_the_yield_gap_keeps_prove() -> None:
     assert {"proved"} == verdicts(SAFE, "lanechange.hv-change", "ds.dmin=with-dmin")
 
 
-# -- item 11: an IV followed by an HV keeps D1_s in multi-lane traffic too, a protocol field every engine reads ----
+# -- item 11: multi-lane IVs keep D1_s (a^h_min) to IV leaders whoever follows; the row follows the leader only ----
+
+PAPER_ROW = {"rules": {"multi.iv.leader-iv": {"distance": "D0", "a": "a_i"}}}
+"""Item 11 undone: the paper's (and lmk-repaired's) multi-lane row to an IV leader, D0_s(., ., a^i_min)."""
+
 
 def test_iv_hv_behind_is_protocol_data() -> None:
     """[multilane] iv_hv_behind reaches Protocol.iv_hv_behind, is inherited, is in the hash only when set, takes
     only 'd1' / 'literal', and picks the row of an IV followed by an HV in multi-lane traffic (rule_key) whatever
-    the reading multi.iv-hv-behind says."""
-    assert SAFE.iv_hv_behind == "d1"
+    the reading multi.iv-hv-behind says; lmk-safe's multi-lane IV rows all brake with a^h_min."""
+    assert SAFE.iv_hv_behind == "literal"
     assert REPAIRED.iv_hv_behind is None and get_protocol("lmk").iv_hv_behind is None
-    assert "iv_hv_behind" not in REPAIRED.canonical() and SAFE.canonical()["iv_hv_behind"] == "d1"
-    literal = without("d1-behind", multilane={"iv_hv_behind": "literal"})
-    assert literal.hash() != SAFE.hash()
+    assert "iv_hv_behind" not in REPAIRED.canonical() and SAFE.canonical()["iv_hv_behind"] == "literal"
+    d1 = without("d1-behind", multilane={"iv_hv_behind": "d1"})
+    assert d1.hash() != SAFE.hash()
     for reading in ("multi.iv-hv-behind=literal", "multi.iv-hv-behind=d1"):
         interp = Interpretation.parse(reading)
-        assert "single.iv.follower-hv" == SAFE.rule_key("multi", "iv", "iv", "hv", interp)
-        assert "multi.iv.leader-iv" == literal.rule_key("multi", "iv", "iv", "hv", interp)
-    assert "multi.iv.leader-iv" == REPAIRED.rule_key("multi", "iv", "iv", "hv",
-                                                     Interpretation.parse("multi.iv-hv-behind=literal"))
+        assert "multi.iv.leader-iv" == SAFE.rule_key("multi", "iv", "iv", "hv", interp)
+        assert "single.iv.follower-hv" == d1.rule_key("multi", "iv", "iv", "hv", interp)
+    assert "single.iv.follower-hv" == REPAIRED.rule_key("multi", "iv", "iv", "hv",
+                                                        Interpretation.parse("multi.iv-hv-behind=d1"))
+    assert {SAFE.rule(k).a for k in SAFE.rules if k.startswith("multi.iv.")} == {"a_h"}
     for bad in ("D1", 1, ["d1"]):
         with pytest.raises(InvalidVariant) as err:
             without("d1-behind-bad", multilane={"iv_hv_behind": bad})
@@ -316,9 +321,8 @@ def test_iv_hv_behind_is_protocol_data() -> None:
 
 
 def _hv_behind_a_braking_front_iv() -> Scenario:
-    """The multi-lane hunter's counterexample on lmk-safe without item 11 (ml-hv-light, seed 0; the report's
-    counterexamples-multi-lane/lmk-safe/invariant/2d1bd3c5532c.json): HV 1 follows front IV 0 of lane 1 at
-    35.53 m, both at 20 m/s, an HV beside IV 0 asks for lane 1; the front of lane 1 brakes with -8 m/s^2."""
+    """Counterexample (a) of item 11 (ml-hv-light, seed 0): HV 1 follows front IV 0 of lane 1 at 35.53 m, both at
+    20 m/s, an HV beside IV 0 asks for lane 1; the front of lane 1 brakes with -8 m/s^2."""
     x0 = F(266503, 7500)
     vehicles = (VehicleSpec("iv", x0, F(20), 1), VehicleSpec("hv", F(0), F(20), 1),
                 VehicleSpec("hv", x0, F(20), 0, 1, 0))
@@ -327,14 +331,100 @@ def _hv_behind_a_braking_front_iv() -> Scenario:
 
 
 def test_item11_the_front_iv_brakes_with_its_rows_a() -> None:
-    """Item 11, simulator (exact): without it the front IV brakes with a^i_min and the HV behind it ends below its
-    row after one slot (the report's margin, -2/10000 m); with it the IV keeps D1_s's row and brakes with at most
-    a^h_min, and nothing fails."""
-    literal = run(_hv_behind_a_braking_front_iv(), without("d1-behind", multilane={"iv_hv_behind": "literal"}),
-                  PAPER, exact=True)
-    first = min(literal.violations, key=lambda v: v.step)
+    """Item 11 (a), simulator (exact): with the paper's row the front IV brakes with a^i_min and the HV behind it
+    ends below its row after one slot (the report's margin, -2/10000 m); with item 11 the IV's row brakes with at
+    most a^h_min, and nothing fails."""
+    paper_row = run(_hv_behind_a_braking_front_iv(), without("leader-iv", **PAPER_ROW), PAPER, exact=True)
+    first = min(paper_row.violations, key=lambda v: v.step)
     assert ("invariant", 1, 1) == (first.property, first.step, first.vehicle)
     assert -F(3, 10000) < first.margin < -F(1, 10000)
     safe = run(_hv_behind_a_braking_front_iv(), SAFE, PAPER, exact=True)
     assert not safe.violations
-    assert (literal.v[1][0], safe.v[1][0]) == (20 + PAPER.h * PAPER.iv.a_min, 20 + PAPER.h * PAPER.hv.a_min)
+    assert (paper_row.v[1][0], safe.v[1][0]) == (20 + PAPER.h * PAPER.iv.a_min, 20 + PAPER.h * PAPER.hv.a_min)
+
+
+def _hv_changes_in_behind_an_iv(gap: F = F(119497, 1600)) -> Scenario:
+    """Counterexample (b) of item 11 (ml-hv-light, seed 0, on the variant with Theorem 2 (ii)'s row only while an HV
+    follows): IV 1 follows IV 0 (at rest) in lane 1 at *gap* (the hunter's: D0_s(34.02, 0, a^i_min)); HV 2 in lane 0
+    changes into lane 1 behind IV 1 and completes at slot 352."""
+    vehicles = (VehicleSpec("iv", gap, F(0), 1), VehicleSpec("iv", F(0), F(1701, 50), 1),
+                VehicleSpec("hv", F(0), F(20), 0, 1, 0))
+    return Scenario("hv-changes-in-behind-an-iv", vehicles, 353,
+                    leader={0: (Segment(F(-6), 50), Segment(F(4), 10), Segment(F(-6), 10)),
+                            1: (Segment(F(-8), 2),)},
+                    hv_actions={2: (Segment(F(-6), 50), Segment(F(-3), 303))}, iv_choice="brake")
+
+
+@pytest.mark.slow  # ~2 x 5 CPU s: two float multi-lane runs of 353 slots with a turning HV
+def test_item11_no_row_switch_when_an_hv_changes_in_behind() -> None:
+    """Item 11 (b), simulator: with D0_s(., ., a^i_min) to IV 0 and D1_s only while an HV follows, IV 1's row
+    switches when HV 2 completes its lane change behind it, and MPC (5) is infeasible at that slot; with item 11
+    IV 1 keeps D1_s all along and nothing fails."""
+    d1_only = run(_hv_changes_in_behind_an_iv(),
+                  without("leader-iv-d1", **PAPER_ROW, multilane={"iv_hv_behind": "d1"}), PAPER)
+    assert {("mpc-infeasible", 352, 1), ("invariant", 352, 1)} <= {(v.property, v.step, v.vehicle)
+                                                                   for v in d1_only.violations}
+    # lmk-safe's initial condition for the same state: IV 1 at D1_s(34.02, 0) behind IV 0
+    d1 = SAFE.distances["D1"].expr.xreplace({SYM["v"]: sp.Rational(1701, 50), SYM["vL"]: 0}).xreplace(PAPER.subs("iv"))
+    safe = run(_hv_changes_in_behind_an_iv(F(str(sp.Rational(d1)))), SAFE, PAPER)
+    assert safe.meta["lane_changes"] and safe.meta["lane_changes"][0]["end_step"] is not None
+    assert set(safe.meta["rule_keys"][1]) == {"multi.iv.leader-iv"}
+    assert not safe.violations
+
+
+# -- item 12: the HV rule counts vehicles changing into its target lane, a protocol field ---------------------------
+
+def test_hv_target_set_is_protocol_data() -> None:
+    """[multilane] hv_target_set reaches Protocol.hv_target_set, is in the hash only when it is not the paper's,
+    takes only 'lane' / 'lane-or-merging', and decides hv_target_member (the claims' one place) and so the
+    simulator's c^j1 / c^i."""
+    from provesafe.claims import lane_change as LC
+    from provesafe.sim.lanechange import hv_in_target, hv_neighbours
+    assert SAFE.hv_target_set == "lane-or-merging" and REPAIRED.hv_target_set == "lane"
+    assert "hv_target_set" not in REPAIRED.canonical() and "hv_target_set" in SAFE.canonical()
+    paper_sets = without("merging", multilane={"hv_target_set": "lane"})
+    assert "hv_target_set" not in paper_sets.canonical() and paper_sets.hash() != SAFE.hash()
+    # a vehicle in lane -1 changing into lane 0 (processing) counts in lane 0 for lmk-safe only
+    assert LC.hv_target_member(SAFE, 0, -1, 0, "processing") and LC.hv_target_member(SAFE, 0, -1, 0, "wait")
+    assert not LC.hv_target_member(SAFE, 0, -1, 0, "free") and not LC.hv_target_member(SAFE, 0, -1, 1, "wait")
+    assert not LC.hv_target_member(paper_sets, 0, -1, 0, "processing") and LC.hv_target_member(paper_sets, 0, 0, 0,
+                                                                                                "free")
+    # HV 0 in lane 1 -> 0 at x = 10; vehicle 1 in lane -1 -> 0 at x = 5 (processing); vehicle 2 in lane 0 at x = 20
+    x, beta, alpha, states = [10, 5, 20], [1, -1, 0], [0, 0, 0], ["wait", "processing", "free"]
+    for proto, behind in ((SAFE, 1), (paper_sets, None)):
+        nb = hv_neighbours(x, beta, 0, 0, hv_in_target(proto, beta, alpha, states, 0))
+        assert (nb.j1, nb.behind) == (2, behind)
+    for bad in ("merging", True):
+        with pytest.raises(InvalidVariant) as err:
+            without("merging-bad", multilane={"hv_target_set": bad})
+        assert "multilane.hv_target_set" == err.value.field
+
+
+def _two_hvs_merge_into_one_lane() -> Scenario:
+    """The multi-lane hunter's counterexample on lmk-safe without item 12 (ml-fig5, seed 0, 60 examples per property,
+    reading default): HV 4 changes from lane -1 into lane 0 (processing from slot 62), HV 0 from lane 1 into lane 0
+    (from slot 112); under the paper's HV rule neither counts the other in the target lane."""
+    v = F(411, 50)
+    vehicles = (VehicleSpec("hv", F(272443, 10000), v, 1, 0, 0), VehicleSpec("iv", F(0), v, 1),
+                VehicleSpec("hv", F(239143, 10000), v, 0, 1, 110), VehicleSpec("iv", F(4027, 250), v, 0),
+                VehicleSpec("hv", F(199143, 10000), v, -1, 0, 1), VehicleSpec("hv", F(1037, 100), v, -1))
+    return Scenario("two-hvs-merge-into-one-lane", vehicles, 272,
+                    leader={-1: (Segment(F(-6), 137),), 0: (Segment(F(4), 200), Segment(F(-6), 72)),
+                            1: (Segment(F(-1), 10), Segment(F(-6), 123), Segment(F(-23, 4), 139))},
+                    hv_actions={2: (Segment(F(4), 272),), 4: (Segment(F(4), 272),),
+                                5: (Segment(F(-6), 231), Segment(F(0), 1), Segment(F(7, 2), 3))},
+                    iv_choice="brake")
+
+
+@pytest.mark.slow  # ~2 x 10 CPU s: two float multi-lane runs of 272 slots with turning vehicles
+def test_item12_two_hvs_merging_into_one_lane() -> None:
+    """Item 12, simulator: with the paper's HV rule the two HVs meet in lane 0 (d_min lost by HV 4 at slot 221,
+    footprints overlapping at 262); with item 12 HV 0 counts HV 4 as the vehicle behind it in its target lane and
+    HV 4 keeps d_s to HV 0 as its c^j1, and no vehicle collides or loses d_min."""
+    reading = Interpretation.parse("lemma2.sign=magnitude,lemma2.cos=arc")
+    paper_sets = run(_two_hvs_merge_into_one_lane(), without("merging", multilane={"hv_target_set": "lane"}), PAPER,
+                     reading)
+    bad = {(v.property, v.step, v.vehicle) for v in paper_sets.violations}
+    assert {("min-gap", 221, 4), ("collision", 262, 0)} <= bad
+    safe = run(_two_hvs_merge_into_one_lane(), SAFE, PAPER, reading)
+    assert not {v.property for v in safe.violations} & {"collision", "min-gap"}

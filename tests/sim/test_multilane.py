@@ -129,11 +129,12 @@ def test_exact_replay_agrees_with_the_float_run():
 def test_hv_audit_checks_the_nearest_vehicle_behind():
     """The lane-change audit checks an HV's (ii) against c^i, the nearest vehicle behind in the target lane,
     as the rule defines it: a fast vehicle further back (which would fail (ii)) is not c^i."""
-    from provesafe.sim.lanechange import _audit_hv, _rhs
+    from provesafe.sim.lanechange import _audit_hv, _rhs, hv_in_target
 
     X = [F(100), F(80), F(0)]  # the HV, c^i 20 m behind at 10 m/s, a vehicle 100 m behind at 42 m/s
     V = [F(10), F(10), F(42)]
-    m = _audit_hv(PROTOCOL, Interpretation(), PARAMS, X, V, [0, 1, 1], 1, 0)
+    m = _audit_hv(PROTOCOL, Interpretation(), PARAMS, X, V, [0, 1, 1], 1, 0,
+                  hv_in_target(PROTOCOL, [0, 1, 1], None, None, 1))
     near = F(20) - _rhs(PROTOCOL, Interpretation(), PARAMS, "hv.ii", vF=F(10))
     far = F(100) - _rhs(PROTOCOL, Interpretation(), PARAMS, "hv.ii", vF=F(42))
     assert far < 0 < near
