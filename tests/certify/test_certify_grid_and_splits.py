@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from provesafe.catalog import get_protocol
 from provesafe.certify import grid
-from provesafe.certify.cells import CERTIFIED, REFUTED, UNKNOWN, uniform_edges
+from provesafe.certify.cells import CERTIFIED, REFUTED, STALL_LIMIT, UNKNOWN, uniform_edges
 from provesafe.certify.certificate import certificate, check
 from provesafe.certify.margins import build_problem
 from provesafe.certify.run import certify, solve
@@ -94,12 +94,14 @@ def test_repaired_d0_is_certified_across_the_diagonal_and_checks():
 
 @pytest.mark.slow
 def test_stalled_cells_are_unknown_with_the_reason():
-    """Cells where a curved clip keeps the margin undecided stop after STALL_LIMIT splits, unknown, with why."""
+    """Cells where a curved clip keeps the margin undecided stop after STALL_LIMIT splits without progress, unknown,
+    with why (a cell may make progress first, e.g. a part certified by the exact bound, and stall deeper down)."""
     p = build_problem(get_protocol("lmk-repaired"), load_params("paper"), "braking-feasible",
                       "single.iv.follower-hv", Interpretation(), None, {"v": (F(2), F(6)), "vL": (F(2), F(6))})
     o = solve(p, 2, 8)
     stalled = [c for c in o.cells if c.status == UNKNOWN and c.method.startswith("no progress in 3 splits")]
-    assert stalled and all(3 == c.depth for c in stalled)
+    assert stalled and all(c.stall == STALL_LIMIT == 3 and c.depth >= STALL_LIMIT for c in stalled)
+    assert sum(c.depth == STALL_LIMIT for c in stalled) >= len(stalled) // 2  # most stall from the root
     assert len(o.cells) < 60  # instead of doubling along the curve to depth 8
     assert any("not split further" in n for n in o.notes)
 

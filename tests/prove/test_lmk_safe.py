@@ -30,6 +30,8 @@ REPAIRED = get_protocol("lmk-repaired")
 NO_GAP = {"iv_yield_gap": False}
 """Item 10 undone: item 10 alone also keeps an IV from yielding where items 6 and 9 act (at a gap below its yield
 row), so their tests undo it too."""
+PAPER_ROW = {"rules": {"multi.iv.leader-iv": {"distance": "D0", "a": "a_i"}}}
+"""Item 11 undone: the paper's (and lmk-repaired's) multi-lane row to an IV leader, D0_s(., ., a^i_min)."""
 
 
 def without(name: str, **tables: Any) -> Protocol:
@@ -190,10 +192,11 @@ def test_item9_yield_to_the_nearest_changes_prove() -> None:
     assert 0 == margin(SAFE)
 
 
-def _light_ahead_of_the_leader() -> Scenario:
+def _light_ahead_of_the_leader(gap: F = F(5001, 2500)) -> Scenario:
     """The multi-lane hunter's counterexample on lmk-safe without item 9 (ml-hv-light, seed 0): IV 1 follows IV 0
-    at D0_s in lane 1, an HV beside IV 1 in lane 0 asks for lane 1, both fronts brake."""
-    vehicles = (VehicleSpec("iv", F(5001, 2500), F(20), 1), VehicleSpec("iv", F(0), F(20), 1),
+    at *gap* in lane 1 (the hunter's: D0_s(20, 20, a^i_min), the row before item 11), an HV beside IV 1 in lane 0
+    asks for lane 1, both fronts brake."""
+    vehicles = (VehicleSpec("iv", gap, F(20), 1), VehicleSpec("iv", F(0), F(20), 1),
                 VehicleSpec("hv", F(0), F(20), 0, 1, 0))
     return Scenario("light-ahead", vehicles, 218, leader={0: (Segment(F(-6), 218),), 1: (Segment(F(-8), 218),)})
 
@@ -202,10 +205,13 @@ def _light_ahead_of_the_leader() -> Scenario:
 def test_item9_yield_to_the_nearest_changes_the_simulator() -> None:
     """Item 9, simulator: with the paper's rule IV 1 switches to the yield row against IV 0 once the HV's light is
     on ahead of IV 0, and MPC (5) is infeasible; with yield_to=nearest it keeps following IV 0 and nothing fails."""
-    paper_rule = run(_light_ahead_of_the_leader(), without("yield-all", gates={"iv_yield": "all", **NO_GAP}), PAPER)
+    paper_rule = run(_light_ahead_of_the_leader(),
+                     without("yield-all", gates={"iv_yield": "all", **NO_GAP}, **PAPER_ROW), PAPER)
     assert "multi.iv.yield" in paper_rule.meta["rule_keys"][1]
     assert "mpc-infeasible" in {v.property for v in paper_rule.violations}
-    nearest = run(_light_ahead_of_the_leader(), SAFE, PAPER)
+    # lmk-safe (item 11: IV 1 keeps D1_s to IV 0) from its own initial condition, D1_s(20, 20)
+    d1 = SAFE.distances["D1"].expr.xreplace({SYM["v"]: 20, SYM["vL"]: 20}).xreplace(PAPER.subs("iv"))
+    nearest = run(_light_ahead_of_the_leader(F(str(sp.Rational(d1)))), SAFE, PAPER)
     assert "multi.iv.yield" not in nearest.meta["rule_keys"][1]
     assert not nearest.violations
 
@@ -290,10 +296,6 @@ def test_item10_the_yield_gap_keeps_prove() -> None:
 
 
 # -- item 11: multi-lane IVs keep D1_s (a^h_min) to IV leaders whoever follows; the row follows the leader only ----
-
-PAPER_ROW = {"rules": {"multi.iv.leader-iv": {"distance": "D0", "a": "a_i"}}}
-"""Item 11 undone: the paper's (and lmk-repaired's) multi-lane row to an IV leader, D0_s(., ., a^i_min)."""
-
 
 def test_iv_hv_behind_is_protocol_data() -> None:
     """[multilane] iv_hv_behind reaches Protocol.iv_hv_behind, is inherited, is in the hash only when set, takes
