@@ -6,6 +6,7 @@ import json
 from fractions import Fraction
 
 import pytest
+import sympy as sp
 
 from provesafe.catalog import get_protocol
 from provesafe.interpretations import Interpretation
@@ -135,3 +136,15 @@ def test_state_is_exact_at_sampled_parameters():
     fam = next(iter(r.evidence["regions"][0]["parts"].values()))["family"]
     for rep in fam["replays"]:
         assert Fraction(rep["point"]["vL"]) == Fraction(rep["params"]["v_max"])
+
+
+@pytest.mark.parametrize("target", [sp.Rational(9, 2), sp.Rational(1, 3), sp.Integer(7), sp.Integer(0)])
+def test_a_constant_target_gets_a_certificate_that_holds(target):
+    """Regression: a constant rational target was certified with the cleared constant as its term (9/2 -> 9) but
+    the uncleared target, a certificate that fails its own re-check (committed proofs/lmk/symbolic/
+    thm1.no-collision-length.json had '9/2 = 9'). The certificate's target is the cleared polynomial, as for every
+    other target; it holds, also after the JSON round trip, and a negative constant gets none."""
+    c = cert.find(target, [], strict=target != 0)
+    assert c is not None and c.holds()
+    assert cert.from_dict(json.loads(json.dumps(c.to_dict()))).holds()
+    assert cert.find(-target - 1, [], strict=False) is None

@@ -338,8 +338,8 @@ def _find(target: sp.Expr, conds: list[Cond], *, strict: bool, max_factors: int,
     tdeg = _degree(tp, prep.gens)
     if tdim is None and tp.is_number:
         if tp > 0 or (tp == 0 and not strict):
-            return Certificate(target, list(conds), [Term(Fraction(int(tp.p), int(tp.q)), ())] if tp else [],
-                               strict, note)
+            return Certificate(tp, list(conds), [Term(Fraction(int(tp.p), int(tp.q)), ())] if tp else [],
+                               strict, note)  # tp, not target: the term is the cleared constant (9/2 -> 9)
         return None
     cands = _candidates(prep, tdim, max_factors, tdeg + 1)
     if not cands:
