@@ -74,6 +74,14 @@ class Params:
         """Most rapid deceleration of an HV [m/s^2]."""
         return self.hv.a_min
 
+    def decel(self, name: str) -> Fraction:
+        """The deceleration [m/s^2] a rule row names (``Rule.a``: ``'a_i'`` = a^i_min, ``'a_h'`` = a^h_min)."""
+        if name == "a_i":
+            return self.a_i
+        if name == "a_h":
+            return self.a_h
+        raise ValueError(f"{name!r} is not a deceleration name (a_i or a_h)")
+
     def vehicle(self, cls: str) -> VehicleClass:
         """The class ``'iv'`` or ``'hv'``."""
         if cls == "iv":

@@ -24,9 +24,9 @@ from .vocabulary import DIMENSIONLESS, LENGTH, SPEED, SYM, SYMBOLS
 
 TOP = ("name", "extends", "description", "distances", "rules", "prediction", "conditions", "gates", "multilane")
 IV_HV_BEHIND = ("d1", "literal")
+"""``[multilane] iv_hv_behind``: the multi-lane row of an IV followed by an HV (``Protocol.iv_hv_behind``)."""
 HV_TARGET_SETS = ("lane", "lane-or-merging")
 """``[multilane] hv_target_set``: which vehicles the HV rule counts in its target lane (``Protocol.hv_target_set``)."""
-"""``[multilane] iv_hv_behind``: the multi-lane row of an IV followed by an HV (``Protocol.iv_hv_behind``)."""
 HINT = "See docs/formats.md#variant."
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$")
 YIELD_TO = ("all", "nearest")

@@ -169,5 +169,4 @@ class SpaceTerms:
         if classes[0] == "hv":
             return p.hv.a_min
         key = self.rule_key(classes, 0, platoons)
-        a = self.protocol.rule(key).a
-        return max(p.iv.a_min, p.a_i if a == "a_i" else p.a_h)
+        return max(p.iv.a_min, p.decel(self.protocol.rule(key).a))

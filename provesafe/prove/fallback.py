@@ -150,7 +150,7 @@ def _search(protocol: Protocol, params: Params, interp: Interpretation, rk: str,
     """An exact trajectory from the hypothesis that violates the target (see the module docstring)."""
     from . import replay as R
 
-    a_rule = params.a_i if protocol.rule(rk).a == "a_i" else params.a_h
+    a_rule = params.decel(protocol.rule(rk).a)
     floor, strict = (Fraction(0), True) if target == "collision" else (params.d_min, False)
     starts: list[tuple[Fraction, Fraction, Fraction]] = []
     later: list[tuple[Fraction, Fraction, Fraction]] = []

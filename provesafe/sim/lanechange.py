@@ -412,6 +412,8 @@ def _audit_hv(protocol: Protocol, interp: Interpretation, params: Params, X: lis
     behind it there: argmax of x, as the rule defines it; ties by index as ``hv_neighbours``), recomputed from the
     positions (*in_target*: who counts in the target lane, ``hv_in_target``); the margins from the conditions'
     claims."""
+    # not hv_neighbours: its j2 (own-lane leader) is not a condition's vehicle, and comparing interval positions
+    # for it could stop an exact replay (Undecided) that does not need it
     ahead = [c for c in range(len(X)) if c != h and in_target[c] and X[c] >= X[h]]
     behind = [c for c in range(len(X)) if c != h and in_target[c] and X[c] <= X[h]]
     nb = HVNeighbours(None, min(ahead, key=lambda c: (X[c], c)) if ahead else None,

@@ -343,8 +343,7 @@ class _Run:
         behind = [k for k in range(self.n) if k != i and self.beta[k] == self.beta[i] and self.x[k] < self.x[i]]
         k = max(behind, key=lambda c: (self.x[c], -c)) if behind else None
         key = self.protocol.rule_key("multi", "iv", None, None if k is None else self.cls[k], self.interp)
-        a = self.params.a_i if self.protocol.rule(key).a == "a_i" else self.params.a_h
-        return max(lo, self.vu[i] + self.num(a) * self.h)
+        return max(lo, self.vu[i] + self.num(self.params.decel(self.protocol.rule(key).a)) * self.h)
 
     def yielded_to(self, i: int, c: int) -> bool:
         """Whether IV *i* yields to vehicle *c* of its C^Yield (``lane_change.yields_at``: with the gate

@@ -142,3 +142,11 @@ def test_a_reading_that_makes_the_same_claims_as_another_is_left_out() -> None:
     assert {"d0.initial": "floored", "d0.sign": "raw"} in rs
     both = Interpretation({"d0.initial": "floored", "d0.sign": "floor"})
     assert [both.choices] == [r.choices for r in readings(["d0.initial", "d0.sign"], both)]
+
+
+def test_decel_names_the_rule_rows_decelerations():
+    """Params.decel: the deceleration a rule row's ``a`` names; anything else is an error, not a default."""
+    p = load_params("paper")
+    assert (p.decel("a_i"), p.decel("a_h")) == (p.iv.a_min, p.hv.a_min)
+    with pytest.raises(ValueError):
+        p.decel("a_max")
